@@ -1,0 +1,1 @@
+"""Default configuration files (TOML): robot, field, ball, sensor noise, timing, Zenoh session."""

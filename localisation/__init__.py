@@ -1,0 +1,1 @@
+"""Localisation: pose and velocity from wheel encoders, rate gyro and self-localisation fixes."""

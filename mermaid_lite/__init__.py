@@ -1,0 +1,1 @@
+"""mermaid-lite: a MeRMaID-style behaviour / primitive-action runtime for omnidirectional robots."""

@@ -1,0 +1,1 @@
+"""Navigation: the behaviour / primitive-action runtime (MeRMaID-like)."""

@@ -1,0 +1,1 @@
+"""Perception: ball and obstacle estimates from the noisy omnidirectional camera."""

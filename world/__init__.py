@@ -1,0 +1,1 @@
+"""The MuJoCo world: MSL field, omnidirectional robots on Swedish wheels, ball, obstacles."""
