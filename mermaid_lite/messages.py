@@ -15,6 +15,9 @@ from typing import Annotated, Literal, TypeVar
 
 import msgspec
 
+from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
+from mermaid_lite.scenario import StabilizeParams
+
 SCHEMA_VERSION = 1
 
 # A finite float: msgspec rejects NaN and +-inf through the bounds check.
@@ -219,3 +222,34 @@ def decode(payload: bytes, kind: type[M]) -> M:
         return decoder.decode(payload)
     except (msgspec.ValidationError, msgspec.DecodeError) as err:
         raise InvalidMessage(str(err)) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Run information, served by the world on the `info` queryable.
+
+
+class RosterEntry(msgspec.Struct, frozen=True, kw_only=True):
+    """One robot of the run and the task its navigation process runs."""
+
+    team: str
+    id: int
+    task: str  # a scenario task ("stabilize", ...) or "idle"
+    goal: Vec3 | None = None  # world frame
+    stabilize: StabilizeParams = StabilizeParams()
+
+
+class RunInfo(Message, frozen=True, kw_only=True):
+    """Everything a process of a run needs to know that is not its own configuration."""
+
+    run_id: str
+    scenario: str
+    task: str
+    clock: Literal["lockstep", "realtime"]
+    seed: int
+    duration_s: F
+    timing: TimingConfig
+    field: FieldConfig
+    robot: RobotConfig  # the model the world simulates (viewer footprints)
+    ball: BallConfig  # the ball's size and rolling resistance
+    noise: NoiseConfig  # specification of the simulated sensors (estimators use it)
+    robots: list[RosterEntry]

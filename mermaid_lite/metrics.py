@@ -1,0 +1,126 @@
+"""Run metrics from simulated-time data only, so lockstep runs compare byte for byte.
+
+`RunMetrics` collects ground truth and commands as the recorder receives them and
+`result()` returns the dictionary written to metrics.json. Figures:
+
+- settling time (Table 2): the time after which an error component stays within `band`
+  times its initial magnitude; overshoot: how far, as a fraction of the initial error, the
+  component crossed to the other side of the goal;
+- the largest wheel speed and acceleration the world actually applied, the collisions it
+  counted, and the control period navigation measured.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mermaid_lite.messages import Command, RunInfo, Truth
+from primitives.kinematics import wrap_angle
+
+AXES = ("x", "y", "theta")
+DIGITS = 6
+SETTLE_FLOOR = 0.01  # m or rad
+
+
+def settling_time(
+    t: np.ndarray, error: np.ndarray, band: float, floor: float = SETTLE_FLOOR
+) -> float | None:
+    """First time after which |error| stays within band * |error[0]| (at least `floor`).
+
+    None if it is still outside at the last sample. The floor keeps a component that starts
+    on target (zero initial error) from never settling because of noise.
+    """
+    limit = max(band * abs(error[0]), floor)
+    outside = np.flatnonzero(np.abs(error) > limit)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return None if last == len(t) - 1 else float(t[last + 1])
+
+
+def overshoot(error: np.ndarray) -> float:
+    """Largest excursion past zero, as a fraction of the initial error (0 if none)."""
+    if error[0] == 0.0:
+        return 0.0
+    crossed = -error * math.copysign(1.0, error[0])
+    return max(0.0, float(crossed.max()) / abs(error[0]))
+
+
+def _round(value: Any) -> Any:
+    if isinstance(value, float):
+        return round(value, DIGITS)
+    if isinstance(value, dict):
+        return {k: _round(v) for k, v in value.items()}
+    return value
+
+
+@dataclass
+class RunMetrics:
+    info: RunInfo
+    times: list[float] = field(default_factory=list)
+    poses: list[tuple[float, float, float]] = field(default_factory=list)
+    periods: list[float] = field(default_factory=list)
+    wheel_speed_max: float = 0.0
+    wheel_accel_max: float = 0.0
+    collisions: int = 0
+
+    @property
+    def task_robot(self) -> tuple[str, int]:
+        entry = self.info.robots[0]
+        return entry.team, entry.id
+
+    def truth(self, message: Truth) -> None:
+        team, rid = self.task_robot
+        for robot in message.robots:
+            self.wheel_speed_max = max(self.wheel_speed_max, *map(abs, robot.wheel_speeds_rad_s))
+            self.wheel_accel_max = max(self.wheel_accel_max, *map(abs, robot.wheel_accels_rad_s2))
+            if (robot.team, robot.id) == (team, rid):
+                self.times.append(message.t)
+                self.poses.append(robot.pose)
+        self.collisions = message.collisions
+
+    def command(self, team: str, robot_id: int, message: Command) -> None:
+        if (team, robot_id) == self.task_robot:
+            self.periods.append(message.period_s)
+
+    def result(self, invalid_by_node: dict[str, dict[str, int]]) -> dict[str, Any]:
+        periods_ms = 1e3 * np.array(self.periods) if self.periods else np.zeros(1)
+        out: dict[str, Any] = {
+            "scenario": self.info.scenario,
+            "task": self.info.task,
+            "seed": self.info.seed,
+            "clock": self.info.clock,
+            "success": False,
+            "time_s": None,
+            "control_period_ms": {"mean": float(periods_ms.mean()), "std": float(periods_ms.std())},
+            "wheel_speed_max_rad_s": self.wheel_speed_max,
+            "wheel_accel_max_rad_s2": self.wheel_accel_max,
+            "collisions": self.collisions,
+            "invalid_messages": sum(sum(c.values()) for c in invalid_by_node.values()),
+            "invalid_messages_by_node": {k: v for k, v in sorted(invalid_by_node.items()) if v},
+        }
+        if self.info.task == "stabilize":
+            out |= self._stabilize()
+        return _round(out)
+
+    def _stabilize(self) -> dict[str, Any]:
+        entry = self.info.robots[0]
+        if not self.times or entry.goal is None:
+            return {}
+        t = np.array(self.times)
+        error = np.array(self.poses) - np.array(entry.goal)
+        error[:, 2] = [wrap_angle(a) for a in error[:, 2]]
+        band = entry.stabilize.settle_band
+        settling = {axis: settling_time(t, error[:, i], band) for i, axis in enumerate(AXES)}
+        achieved = all(value is not None for value in settling.values())
+        return {
+            "success": achieved,
+            "time_s": max(settling.values()) if achieved else None,  # type: ignore[type-var]
+            "settling_time_s": settling,
+            "overshoot": {axis: overshoot(error[:, i]) for i, axis in enumerate(AXES)},
+            "final_error": {axis: float(error[-1, i]) for i, axis in enumerate(AXES)},
+        }

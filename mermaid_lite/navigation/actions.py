@@ -1,0 +1,126 @@
+"""Primitive actions: each selects navigation primitives and feeds them references.
+
+A primitive action is the unit that drives the robot (exactly one at a time, chosen by a
+behaviour). Lifecycle, as in py_trees: `initialise` when it takes control, `step` every
+navigation cycle with the measured period T, `status` after a step, `terminate` when it hands
+over. The arithmetic lives in `primitives/`; actions only wire references to it.
+"""
+
+from __future__ import annotations
+
+import abc
+import enum
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from mermaid_lite.messages import CommandKind, Priority
+from mermaid_lite.navigation.beliefs import Beliefs
+from mermaid_lite.scenario import StabilizeParams
+from primitives import orientation, stabilization
+from primitives.kinematics import wrap_angle
+
+
+class Status(enum.Enum):
+    RUNNING = "running"
+    """Still working towards its goal."""
+    SUCCESS = "success"
+    """Goal reached and held for the required time."""
+    FAILURE = "failure"
+    """Cannot reach its goal."""
+
+
+@dataclass(frozen=True)
+class ChassisCommand:
+    """A command for the actuator driver, robot frame."""
+
+    kind: CommandKind
+    value: np.ndarray  # (vx, vy, omega) or (ax, ay, alpha)
+    priority: Priority = "none"
+    primitive: str = ""
+
+
+class PrimitiveAction(abc.ABC):
+    name: ClassVar[str]
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        """Called when the action takes control of the robot."""
+
+    @abc.abstractmethod
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        """One navigation cycle with the measured sampling period T."""
+
+    @abc.abstractmethod
+    def status(self) -> Status:
+        """Outcome so far (after the last step)."""
+
+    def terminate(self) -> None:
+        """Called when another action takes over."""
+
+
+class Hold(PrimitiveAction):
+    """Stand still: zero chassis velocity."""
+
+    name = "hold"
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        return ChassisCommand("velocity", np.zeros(3), primitive="none")
+
+    def status(self) -> Status:
+        return Status.RUNNING
+
+
+class GoToPosture(PrimitiveAction):
+    """Reach a posture and keep it: point stabilization (3.2)/(3.12) + orientation (3.37).
+
+    Succeeds once position and orientation have stayed within tolerance for `hold_s`.
+    """
+
+    name = "go_to_posture"
+
+    def __init__(
+        self,
+        goal: np.ndarray,
+        params: StabilizeParams,
+        *,
+        position_tolerance_m: float = 0.05,
+        angle_tolerance_rad: float = 0.05,
+        hold_s: float = 0.5,
+    ) -> None:
+        self.goal = np.asarray(goal, dtype=float)
+        self.params = params
+        self.poles = np.full(2, params.position_pole_rad_s)
+        self.position_tolerance_m = position_tolerance_m
+        self.angle_tolerance_rad = angle_tolerance_rad
+        self.hold_s = hold_s
+        self._held_since: float | None = None
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        self._held_since = None
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        p, theta = beliefs.position, beliefs.theta
+        omega = orientation.velocity_control(self.goal[2], theta, self.params.orientation_pole_z, period_s)
+        if self.params.law == "discrete":
+            v = stabilization.stabilize_discrete(p, theta, omega, self.goal[:2], self.poles, period_s)
+        else:
+            v = stabilization.stabilize_continuous(p, theta, self.goal[:2], self.poles)
+        self._track_hold(beliefs)
+        return ChassisCommand(
+            "velocity", np.array([v[0], v[1], omega]), self.params.priority,
+            primitive=f"stabilize_{self.params.law}+orientation_velocity",
+        )
+
+    def _track_hold(self, beliefs: Beliefs) -> None:
+        inside = (
+            np.linalg.norm(beliefs.position - self.goal[:2]) <= self.position_tolerance_m
+            and abs(wrap_angle(beliefs.theta - self.goal[2])) <= self.angle_tolerance_rad
+        )
+        if not inside:
+            self._held_since = None
+        elif self._held_since is None:
+            self._held_since = beliefs.t
+
+    def status(self) -> Status:
+        return Status.RUNNING if self._held_since is None else Status.SUCCESS

@@ -1,0 +1,177 @@
+"""rerun views of a run: a sink fed from published state, and its default blueprint.
+
+Entity layout (timeline `sim_time`, seconds):
+- `field/...`: lines and goals (static);
+- `world/robots/<team>_<id>` footprint and heading, `world/ball`, `world/obstacles`: ground truth;
+- `world/trails/<name>`: one new segment per tick (shown with an unbounded time range);
+- `estimate/<team>_<id>/...`: what the robot believes (localisation pose, perceived ball);
+- `plots/<team>_<id>/...`: wheel speeds (applied and set-point), commands, control period.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from mermaid_lite.config import FieldConfig
+from mermaid_lite.messages import Command, Percept, Pose, RunInfo, Truth, Wheels
+
+TIMELINE = "sim_time"
+TEAM_COLOURS = {"blue": (40, 110, 255), "yellow": (250, 210, 0)}
+BALL_COLOUR = (255, 120, 0)
+OBSTACLE_COLOUR = (30, 30, 30)
+LINE_COLOUR = (255, 255, 255)
+ESTIMATE_COLOUR = (220, 0, 220)
+FIELD_GREEN = (20, 110, 40)
+
+
+def robot_name(team: str, robot_id: int) -> str:
+    return f"{team}_{robot_id}"
+
+
+def _circle(centre: tuple[float, float], radius: float, n: int = 48, start: float = 0.0,
+            stop: float = 2 * math.pi) -> list[tuple[float, float]]:
+    angles = np.linspace(start, stop, n)
+    return [(centre[0] + radius * math.cos(a), centre[1] + radius * math.sin(a)) for a in angles]
+
+
+def _rectangle(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
+
+
+def field_lines(field: FieldConfig) -> list[list[tuple[float, float]]]:
+    """The field's markings as polylines (world frame, m)."""
+    hx, hy = field.length_m / 2, field.width_m / 2
+    lines = [_rectangle(-hx, -hy, hx, hy), [(0.0, -hy), (0.0, hy)],
+             _circle((0.0, 0.0), field.centre_circle_radius_m)]
+    for side in (-1.0, 1.0):
+        for depth, width in ((field.penalty_area_length_m, field.penalty_area_width_m),
+                             (field.goal_area_length_m, field.goal_area_width_m)):
+            lines.append(_rectangle(side * hx, -width / 2, side * (hx - depth), width / 2))
+        lines.append(_rectangle(side * hx, -field.goal_width_m / 2,
+                                side * (hx + field.goal_depth_m), field.goal_width_m / 2))
+    return lines
+
+
+def footprint(pose: tuple[float, float, float], apothem: float) -> list[tuple[float, float]]:
+    """Closed hexagon of the chassis (a flat face at the robot's +x), world frame."""
+    x, y, theta = pose
+    radius = apothem / math.cos(math.pi / 6)
+    corners = [theta + math.pi / 6 + k * math.pi / 3 for k in range(7)]
+    return [(x + radius * math.cos(a), y + radius * math.sin(a)) for a in corners]
+
+
+def blueprint(info: RunInfo) -> rrb.Blueprint:
+    """Default layout: the field on the left, time series of the task robot on the right."""
+    everything = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                      end=rrb.TimeRangeBoundary.cursor_relative())
+    names = [robot_name(r.team, r.id) for r in info.robots]
+    trails = {f"world/trails/{name}": rrb.VisibleTimeRanges([everything])
+              for name in [*names, "ball"]}
+    hx = info.field.length_m / 2 + info.field.margin_m
+    hy = info.field.width_m / 2 + info.field.margin_m
+    field_view = rrb.Spatial2DView(
+        name="Field", origin="/", contents=["field/**", "world/**", "estimate/**"],
+        overrides=trails, background=FIELD_GREEN,
+        visual_bounds=rrb.VisualBounds2D(x_range=[-hx, hx], y_range=[-hy, hy]),
+    )
+    plots = []
+    for name in names:
+        plots += [
+            rrb.TimeSeriesView(name=f"{name} wheel speeds (rad/s)", origin=f"plots/{name}/wheels"),
+            rrb.TimeSeriesView(name=f"{name} command", origin=f"plots/{name}/command"),
+            rrb.TimeSeriesView(name=f"{name} control period (ms)", origin=f"plots/{name}/period"),
+        ]
+    return rrb.Blueprint(rrb.Horizontal(field_view, rrb.Vertical(*plots), column_shares=[3, 2]),
+                         collapse_panels=True)
+
+
+class RerunSink:
+    """Logs a run's published state to a rerun recording (file, and a live viewer if asked)."""
+
+    def __init__(self, info: RunInfo, rrd_path: Path | None, viewer: rr.GrpcSink | None = None):
+        self.info = info
+        self.stream = rr.RecordingStream("mermaid-lite", recording_id=info.run_id)
+        sinks = [rr.FileSink(str(rrd_path))] if rrd_path is not None else []
+        if viewer is not None:
+            sinks.append(viewer)
+        self.stream.set_sinks(*sinks, default_blueprint=blueprint(info))
+        self._last: dict[str, tuple[float, float]] = {}
+        self._log_field()
+
+    def _log_field(self) -> None:
+        self.stream.log("field/lines", rr.LineStrips2D(field_lines(self.info.field),
+                                                       colors=LINE_COLOUR, radii=0.03), static=True)
+
+    def _at(self, t: float) -> None:
+        self.stream.set_time(TIMELINE, duration=t)
+
+    def _trail(self, name: str, point: tuple[float, float], colour: tuple[int, int, int]) -> None:
+        last = self._last.get(name)
+        self._last[name] = point
+        if last is not None and last != point:
+            self.stream.log(f"world/trails/{name}", rr.LineStrips2D([[last, point]], colors=colour,
+                                                                    radii=0.015))
+
+    def truth(self, message: Truth) -> None:
+        self._at(message.t)
+        apothem = self.info.robot.chassis_apothem_m
+        for robot in message.robots:
+            name = robot_name(robot.team, robot.id)
+            colour = TEAM_COLOURS.get(robot.team, (200, 200, 200))
+            x, y, theta = robot.pose
+            self.stream.log(f"world/robots/{name}", rr.LineStrips2D(
+                [footprint(robot.pose, apothem)], colors=colour, radii=0.02, labels=name))
+            self.stream.log(f"world/robots/{name}/heading", rr.Arrows2D(
+                origins=[(x, y)], vectors=[(0.4 * math.cos(theta), 0.4 * math.sin(theta))],
+                colors=colour))
+            self._trail(name, (x, y), colour)
+            for i, speed in enumerate(robot.wheel_speeds_rad_s):
+                self.stream.log(f"plots/{name}/wheels/applied/{i + 1}", rr.Scalars(speed))
+        if message.ball is not None:
+            self.stream.log("world/ball", rr.Points2D([message.ball.position],
+                                                      radii=message.ball.radius, colors=BALL_COLOUR))
+            self._trail("ball", message.ball.position, BALL_COLOUR)
+        if message.obstacles:
+            self.stream.log("world/obstacles", rr.Points2D(
+                [o.position for o in message.obstacles],
+                radii=[o.radius for o in message.obstacles], colors=OBSTACLE_COLOUR))
+
+    def pose(self, team: str, robot_id: int, message: Pose) -> None:
+        self._at(message.t)
+        x, y, theta = message.pose
+        self.stream.log(f"estimate/{robot_name(team, robot_id)}/pose", rr.Arrows2D(
+            origins=[(x, y)], vectors=[(0.3 * math.cos(theta), 0.3 * math.sin(theta))],
+            colors=ESTIMATE_COLOUR))
+
+    def percept(self, team: str, robot_id: int, message: Percept) -> None:
+        self._at(message.t)
+        path = f"estimate/{robot_name(team, robot_id)}"
+        if message.ball is not None:
+            self.stream.log(f"{path}/ball", rr.Points2D([message.ball.position], radii=0.05,
+                                                        colors=ESTIMATE_COLOUR))
+        self.stream.log(f"{path}/obstacles", rr.Points2D(
+            [o.position for o in message.obstacles], radii=[o.radius for o in message.obstacles],
+            colors=ESTIMATE_COLOUR))
+
+    def command(self, team: str, robot_id: int, message: Command) -> None:
+        self._at(message.t)
+        name = robot_name(team, robot_id)
+        labels = ("vx", "vy", "omega") if message.kind == "velocity" else ("ax", "ay", "alpha")
+        for label, value in zip(labels, message.value):
+            self.stream.log(f"plots/{name}/command/{label}", rr.Scalars(value))
+        self.stream.log(f"plots/{name}/period/T", rr.Scalars(1e3 * message.period_s))
+
+    def wheels(self, team: str, robot_id: int, message: Wheels) -> None:
+        self._at(message.t)
+        name = robot_name(team, robot_id)
+        for i, speed in enumerate(message.speeds_rad_s):
+            self.stream.log(f"plots/{name}/wheels/setpoint/{i + 1}", rr.Scalars(speed))
+
+    def close(self) -> None:
+        self.stream.flush()
+        self.stream.disconnect()

@@ -1,0 +1,35 @@
+"""Settling time and overshoot as Table 2 defines them (5 % of the initial error)."""
+
+import numpy as np
+import pytest
+
+from mermaid_lite.metrics import overshoot, settling_time
+
+
+def test_settling_time_of_a_first_order_decay_matches_the_analytic_value():
+    t = np.arange(0.0, 10.0, 0.001)
+    error = -2.0 * np.exp(-1.4 * t)  # pole at -1.4 rad/s from x = -2, as Table 1
+    expected = np.log(1 / 0.05) / 1.4  # 2.14 s
+    assert settling_time(t, error, 0.05) == pytest.approx(expected, abs=2e-3)
+    assert overshoot(error) == 0.0
+
+
+def test_settling_time_is_the_last_entry_into_the_band():
+    t = np.arange(0.0, 6.0, 0.01)
+    error = np.where(t < 3.0, np.exp(-3 * t), 0.0)
+    error[(t > 4.0) & (t < 4.5)] = 0.2  # leaves the band again
+    assert settling_time(t, error, 0.05) == pytest.approx(4.5, abs=0.011)
+
+
+def test_never_settled_when_outside_at_the_end():
+    t = np.linspace(0.0, 1.0, 11)
+    assert settling_time(t, np.ones(11), 0.05) is None
+
+
+def test_overshoot_is_the_excursion_past_the_goal_as_a_fraction():
+    t = np.linspace(0.0, 10.0, 2001)
+    error = 1.5 * np.exp(-t) * np.cos(2 * t)
+    expected = -error.min() / 1.5
+    assert overshoot(error) == pytest.approx(expected)
+    assert overshoot(-error) == pytest.approx(expected)
+    assert 0.2 < expected < 0.3

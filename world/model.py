@@ -1,0 +1,525 @@
+"""MJCF model of the world: MSL field, goals, walls, omnidirectional robots, ball, obstacles.
+
+Pure: configurations and initial poses in, an MJCF XML string out (no files, no MuJoCo calls).
+Every body is built at its initial pose, so the model alone shows the scene; velocities are
+set by `world.sim.World`.
+
+Frames (as in `mermaid_lite.config`): world at the field centre, x towards the yellow goal, z
+up; robot at the chassis centre on the floor, x towards the flippers (the front face).
+
+Wheels (A1.6): wheel i sits at L (cos g_i, sin g_i), its axle is radial and it rolls along
+(-sin g_i, cos g_i). Its hinge axis points from the wheel towards the chassis centre, so a
+positive wheel speed moves the rim's contact point along the rolling direction: r phi_dot_i =
+[-sin g_i, cos g_i, L] . (vx, vy, omega) (A1.7; ERRATA 1 for the general row). A wheel is a
+capsule along its axle that touches only the floor, through an explicit contact pair whose
+friction is small along the capsule axis (the rollers) and large along the rolling direction
+(PLATFORM-NOTES, MuJoCo). Contact frames of a capsule-plane pair have the capsule axis as their
+first tangent, so the pair's first friction coefficient is the one along the axle.
+
+Contact parameters are decided by geom priority (the higher one's condim, friction and solref
+apply): robot parts (damped, so robots do not bounce) > hard field objects (obstacles, goals,
+walls: a lightly damped contact, so the ball bounces off them) > ball (condim 6 with rolling
+friction, so it rolls on the floor with resistance C_rr) > floor.
+
+Naming: robot parts under `robot_prefix(team, id)`; the ball `ball`; scenario obstacles
+`obstacle/<k>` in scenario order; `goal/yellow` (+x), `goal/blue` (-x); `walls`; `floor`.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig, TimingConfig
+from mermaid_lite.scenario import BallStart, ObstacleSpec, RobotStart
+
+# --- Solver -----------------------------------------------------------------------------------
+# Elliptic cones with a large impratio make rolling friction decelerate the ball at C_rr g at
+# any speed (PLATFORM-NOTES) and keep the wheels from creeping. implicitfast integrates the
+# velocity servos' damping implicitly (the actuator docs recommend it).
+CONE = "elliptic"
+IMPRATIO = 10.0  # dimensionless
+INTEGRATOR = "implicitfast"
+GRAVITY_M_S2 = 9.81
+
+# --- Contact priorities and parameters ----------------------------------------------------------
+FLOOR_PRIORITY = 0
+BALL_PRIORITY = 1
+HARD_PRIORITY = 2  # obstacles, goals, walls
+ROBOT_PRIORITY = 3
+FLOOR_FRICTION = (1.0, 0.005, 0.0001)  # sliding, torsional (m), rolling (m)
+ROBOT_FRICTION = (0.5, 0.005, 0.0001)  # chassis, flippers, kicker
+HARD_FRICTION = (0.3, 0.005, 0.0001)
+HARD_SOLREF = (0.01, 0.15)  # time constant (s), damping ratio: the ball rebounds
+BALL_SLIDING_FRICTION = 0.7
+BALL_TORSIONAL_FRICTION_M = 0.005
+BALL_CONDIM = 6
+# Solid sphere rolling with rolling friction mu_roll: deceleration (5/7) mu_roll g / r, so
+# mu_roll = 1.4 C_rr r gives C_rr g (4.2) (PLATFORM-NOTES).
+BALL_ROLLING_FACTOR = 1.4  # mu_roll / (C_rr r), dimensionless
+
+# --- Wheels and motors --------------------------------------------------------------------------
+WHEEL_AXIAL_FRICTION = 0.01  # along the axle: the rollers turn freely
+WHEEL_ROLLING_FRICTION = 1.2  # along the rolling direction: rubber on carpet
+WHEEL_PAIR_CONDIM = 3
+# A capsule touches a plane at both ends of its segment. A wheel-wide capsule would touch at
+# L -+ w/2 and scrub (full slip, opposite ways) whenever the robot turns; a short one touches
+# at one point, as a Swedish wheel's roller does.
+WHEEL_CONTACT_HALF_LENGTH_M = 0.001
+WHEEL_SERVO_KV_NM_S = 10.0  # velocity servo gain, N m per rad/s of speed error
+# Rotor inertia seen at the wheel through the 21:1 gear: about 6.5e-6 kg m^2 (a RE35-class
+# rotor) times 21^2.
+WHEEL_ARMATURE_KG_M2 = 6.5e-6 * 21.0**2
+WHEEL_BEARING_DAMPING_NM_S = 1e-3  # N m per rad/s
+
+# --- Chassis ------------------------------------------------------------------------------------
+HEX_SIDES = 6
+CHASSIS_CLEARANCE_M = 0.03  # floor to the underside of the base plate
+BASE_PLATE_THICKNESS_M = 0.05
+BASE_PLATE_MASS_FRACTION = 0.8  # of the chassis' own mass: batteries and motors sit low
+FLIPPER_THICKNESS_M = 0.02
+FLIPPER_ROOT_OVERLAP_M = 0.03  # flippers start this far inside the front face
+FLIPPER_BOTTOM_M = 0.03  # height of the flippers' lower edge above the floor
+FLIPPER_TOP_M = 0.18
+FLIPPER_MASS_KG = 0.2  # each
+KICKER_THICKNESS_M = 0.02
+KICKER_WIDTH_M = 0.16
+KICKER_HEIGHT_M = 0.08  # centred on the ball's centre height
+KICKER_MASS_KG = 0.5
+KICKER_STROKE_M = 0.05
+KICKER_HOLD_KP_N_M = 2000.0  # position servo holding the plate retracted
+KICKER_DAMPING_N_S_M = 60.0  # about critical for the plate on that spring
+
+# --- Field furniture ----------------------------------------------------------------------------
+LINE_HALF_THICKNESS_M = 0.0005  # painted lines: flat boxes just above the floor
+CIRCLE_SEGMENTS = 64
+FLOOR_BORDER_M = 1.0  # floor drawn this far beyond the run-off area
+GOAL_POST_RADIUS_M = 0.06
+NET_THICKNESS_M = 0.02
+WALL_THICKNESS_M = 0.05
+OBSTACLE_HEIGHT_M = 0.8  # MSL robots are at most 80 cm tall
+
+# --- Colours (rgba) -----------------------------------------------------------------------------
+GRASS_RGBA = (0.18, 0.45, 0.2, 1.0)
+LINE_RGBA = (1.0, 1.0, 1.0, 1.0)
+YELLOW_RGBA = (0.95, 0.85, 0.1, 1.0)
+BLUE_RGBA = (0.15, 0.35, 0.9, 1.0)
+NET_RGBA = (0.9, 0.9, 0.9, 0.35)
+WALL_RGBA = (0.3, 0.3, 0.3, 1.0)
+OBSTACLE_RGBA = (0.05, 0.05, 0.05, 1.0)
+BALL_RGBA = (1.0, 0.45, 0.0, 1.0)
+CHASSIS_RGBA = (0.15, 0.15, 0.15, 1.0)
+UPPER_RGBA = (0.6, 0.6, 0.65, 1.0)
+PART_RGBA = (0.75, 0.75, 0.75, 1.0)
+WHEEL_RGBA = (0.1, 0.1, 0.1, 1.0)
+VISUAL_GROUP = 1  # wheel look-alike cylinders
+COLLISION_GROUP = 3  # wheel capsules (hidden in the default viewer)
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """One robot to build: who it is, what it is, where it starts."""
+
+    team: str
+    id: int
+    config: RobotConfig
+    start: RobotStart
+
+
+# ---------------------------------------------------------------------------------------------
+# Names
+
+
+def robot_prefix(team: str, robot_id: int) -> str:
+    return f"robot/{team}/{robot_id}/"
+
+
+def chassis_body(team: str, robot_id: int) -> str:
+    return robot_prefix(team, robot_id) + "chassis"
+
+
+def wheel_joint(team: str, robot_id: int, i: int) -> str:
+    return robot_prefix(team, robot_id) + f"wheel{i}"
+
+
+def wheel_actuator(team: str, robot_id: int, i: int) -> str:
+    return robot_prefix(team, robot_id) + f"motor{i}"
+
+
+def wheel_geom(team: str, robot_id: int, i: int) -> str:
+    return robot_prefix(team, robot_id) + f"wheel{i}/capsule"
+
+
+def free_joint(team: str, robot_id: int) -> str:
+    return robot_prefix(team, robot_id) + "free"
+
+
+def kicker_joint(team: str, robot_id: int) -> str:
+    return robot_prefix(team, robot_id) + "kicker"
+
+
+def obstacle_body(k: int) -> str:
+    return f"obstacle/{k}"
+
+
+BALL_BODY = "ball"
+BALL_JOINT = "ball/free"
+FLOOR_GEOM = "floor"
+YELLOW_GOAL = "goal/yellow"
+BLUE_GOAL = "goal/blue"
+WALLS_BODY = "walls"
+
+
+# ---------------------------------------------------------------------------------------------
+# Pure geometry
+
+
+def wheel_jacobian(config: RobotConfig) -> np.ndarray:
+    """J of (A1.7): row i = [-sin g_i, cos g_i, L], so r phi_dot = J (vx, vy, omega)."""
+    g = np.asarray(config.wheel_angles_rad, dtype=np.float64)
+    return np.column_stack([-np.sin(g), np.cos(g), np.full_like(g, config.wheel_distance_m)])
+
+
+def ball_rolling_friction_m(ball: BallConfig) -> float:
+    """mu_roll (a length) that makes a solid sphere decelerate at C_rr g."""
+    return BALL_ROLLING_FACTOR * ball.rolling_resistance * ball.radius_m
+
+
+def hexagon(apothem_m: float) -> list[Point]:
+    """Vertices of a regular hexagon with a flat face at +x, `apothem_m` from the centre."""
+    circumradius = apothem_m / math.cos(math.pi / HEX_SIDES)
+    return [
+        (circumradius * math.cos(a), circumradius * math.sin(a))
+        for a in (math.pi / HEX_SIDES + k * 2.0 * math.pi / HEX_SIDES for k in range(HEX_SIDES))
+    ]
+
+
+def prism_vertices(outline: Sequence[Point], half_height_m: float) -> list[float]:
+    """Flat vertex list of a prism over `outline`, centred on z = 0."""
+    return [c for x, y in outline for z in (-half_height_m, half_height_m) for c in (x, y, z)]
+
+
+def yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of a rotation by `theta` about z."""
+    return (math.cos(theta / 2.0), 0.0, 0.0, math.sin(theta / 2.0))
+
+
+def field_line_segments(field: FieldConfig) -> list[tuple[Point, Point]]:
+    """Centre lines of the painted markings: boundary, halfway line, areas, centre circle."""
+    hx, hy = field.length_m / 2.0, field.width_m / 2.0
+    segments: list[tuple[Point, Point]] = [
+        ((-hx, -hy), (hx, -hy)),
+        ((-hx, hy), (hx, hy)),
+        ((-hx, -hy), (-hx, hy)),
+        ((hx, -hy), (hx, hy)),
+        ((0.0, -hy), (0.0, hy)),
+    ]
+    for sign in (1.0, -1.0):
+        for depth, width in (
+            (field.goal_area_length_m, field.goal_area_width_m),
+            (field.penalty_area_length_m, field.penalty_area_width_m),
+        ):
+            x_line, x_inner, y = sign * hx, sign * (hx - depth), width / 2.0
+            segments += [
+                ((x_line, y), (x_inner, y)),
+                ((x_line, -y), (x_inner, -y)),
+                ((x_inner, -y), (x_inner, y)),
+            ]
+    circle = _circle(field.centre_circle_radius_m, CIRCLE_SEGMENTS)
+    segments += list(zip(circle, circle[1:] + circle[:1]))
+    return segments
+
+
+def _circle(radius_m: float, n: int) -> list[Point]:
+    return [
+        (radius_m * math.cos(2.0 * math.pi * k / n), radius_m * math.sin(2.0 * math.pi * k / n))
+        for k in range(n)
+    ]
+
+
+def chassis_masses(config: RobotConfig) -> tuple[float, float]:
+    """(base plate, upper body) masses so the whole robot weighs `mass_kg`."""
+    own = (
+        config.mass_kg
+        - config.n_wheels * config.wheel_mass_kg
+        - 2.0 * FLIPPER_MASS_KG
+        - KICKER_MASS_KG
+    )
+    if own <= 0.0:
+        raise ValueError(f"{config.name}: mass_kg is too small for its wheels, flippers, kicker")
+    return BASE_PLATE_MASS_FRACTION * own, (1.0 - BASE_PLATE_MASS_FRACTION) * own
+
+
+# ---------------------------------------------------------------------------------------------
+# MJCF assembly
+
+
+def build_mjcf(
+    field: FieldConfig,
+    ball: BallConfig,
+    robots: Sequence[RobotModel],
+    ball_start: BallStart | None,
+    obstacles: Sequence[ObstacleSpec],
+    timing: TimingConfig,
+) -> str:
+    """The whole world as an MJCF document."""
+    root = ET.Element("mujoco", model="mermaid_lite")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    ET.SubElement(
+        root,
+        "option",
+        timestep=_num(timing.physics_step_s),
+        gravity=_vec(0.0, 0.0, -GRAVITY_M_S2),
+        cone=CONE,
+        impratio=_num(IMPRATIO),
+        integrator=INTEGRATOR,
+    )
+    asset = ET.SubElement(root, "asset")
+    worldbody = ET.SubElement(root, "worldbody")
+    contact = ET.SubElement(root, "contact")
+    actuator = ET.SubElement(root, "actuator")
+    ET.SubElement(worldbody, "light", pos=_vec(0.0, 0.0, 10.0), dir=_vec(0.0, 0.0, -1.0),
+                  directional="true")
+    _add_field(worldbody, field)
+    # Moving bodies first: lower dof indices for the bodies with many contacts (sparse solver).
+    for robot in robots:
+        _add_robot(worldbody, asset, contact, actuator, robot)
+    if ball_start is not None:
+        _add_ball(worldbody, ball, ball_start)
+    for k, spec in enumerate(obstacles):
+        _add_obstacle(worldbody, k, spec)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _add_field(worldbody: ET.Element, field: FieldConfig) -> None:
+    hx = field.length_m / 2.0 + field.margin_m
+    hy = field.width_m / 2.0 + field.margin_m
+    ET.SubElement(
+        worldbody, "geom", name=FLOOR_GEOM, type="plane",
+        size=_vec(hx + FLOOR_BORDER_M, hy + FLOOR_BORDER_M, 1.0), rgba=_vec(*GRASS_RGBA),
+        priority=str(FLOOR_PRIORITY), friction=_vec(*FLOOR_FRICTION),
+    )
+    for k, (a, b) in enumerate(field_line_segments(field)):
+        _add_line(worldbody, f"line/{k}", a, b, field.line_width_m)
+    for name, sign, rgba in ((YELLOW_GOAL, 1.0, YELLOW_RGBA), (BLUE_GOAL, -1.0, BLUE_RGBA)):
+        _add_goal(worldbody, field, name, sign, rgba)
+    if field.walls:
+        _add_walls(worldbody, hx, hy, field.wall_height_m)
+
+
+def _add_line(parent: ET.Element, name: str, a: Point, b: Point, width_m: float) -> None:
+    """A painted line from a to b, squared ends overlapping the neighbours by half a width."""
+    (ax, ay), (bx, by) = a, b
+    length = math.hypot(bx - ax, by - ay)
+    ET.SubElement(
+        parent, "geom", name=name, type="box", contype="0", conaffinity="0",
+        pos=_vec((ax + bx) / 2.0, (ay + by) / 2.0, LINE_HALF_THICKNESS_M),
+        axisangle=_vec(0.0, 0.0, 1.0, math.atan2(by - ay, bx - ax)),
+        size=_vec(length / 2.0 + width_m / 2.0, width_m / 2.0, LINE_HALF_THICKNESS_M),
+        rgba=_vec(*LINE_RGBA),
+    )
+
+
+def _hard_geom(parent: ET.Element, name: str, rgba: tuple[float, ...], **attrs: str) -> None:
+    """A collidable part of the field or an obstacle: the ball bounces off it."""
+    ET.SubElement(
+        parent, "geom", name=name, rgba=_vec(*rgba), priority=str(HARD_PRIORITY),
+        friction=_vec(*HARD_FRICTION), solref=_vec(*HARD_SOLREF), **attrs,
+    )
+
+
+def _add_goal(
+    worldbody: ET.Element, field: FieldConfig, name: str, sign: float, rgba: tuple[float, ...]
+) -> None:
+    """Posts on the goal line, crossbar, and net walls at the back and the sides."""
+    body = ET.SubElement(worldbody, "body", name=name)
+    x_line = sign * field.length_m / 2.0
+    x_post = x_line + sign * GOAL_POST_RADIUS_M
+    x_back = x_line + sign * (field.goal_depth_m + NET_THICKNESS_M / 2.0)
+    half_w = field.goal_width_m / 2.0
+    y_post = half_w + GOAL_POST_RADIUS_M
+    height = field.goal_height_m
+    for side, y in (("left", y_post), ("right", -y_post)):
+        _hard_geom(body, f"{name}/post_{side}", rgba, type="cylinder",
+                   pos=_vec(x_post, y, height / 2.0), size=_vec(GOAL_POST_RADIUS_M, height / 2.0))
+    _hard_geom(body, f"{name}/crossbar", rgba, type="cylinder", size=_vec(GOAL_POST_RADIUS_M),
+               fromto=_vec(x_post, -y_post, height, x_post, y_post, height))
+    _hard_geom(body, f"{name}/net_back", NET_RGBA, type="box",
+               pos=_vec(x_back, 0.0, height / 2.0),
+               size=_vec(NET_THICKNESS_M / 2.0, y_post, height / 2.0))
+    x_side, side_half_length = (x_post + x_back) / 2.0, abs(x_back - x_post) / 2.0
+    for side, y in (("left", half_w + NET_THICKNESS_M / 2.0),
+                    ("right", -half_w - NET_THICKNESS_M / 2.0)):
+        _hard_geom(body, f"{name}/net_{side}", NET_RGBA, type="box",
+                   pos=_vec(x_side, y, height / 2.0),
+                   size=_vec(side_half_length, NET_THICKNESS_M / 2.0, height / 2.0))
+
+
+def _add_walls(worldbody: ET.Element, hx: float, hy: float, height_m: float) -> None:
+    """Low barrier just outside the run-off area (hx, hy: its half sizes)."""
+    body = ET.SubElement(worldbody, "body", name=WALLS_BODY)
+    t = WALL_THICKNESS_M
+    for side, pos, size in (
+        ("east", (hx + t / 2.0, 0.0), (t / 2.0, hy + t)),
+        ("west", (-hx - t / 2.0, 0.0), (t / 2.0, hy + t)),
+        ("north", (0.0, hy + t / 2.0), (hx + t, t / 2.0)),
+        ("south", (0.0, -hy - t / 2.0), (hx + t, t / 2.0)),
+    ):
+        _hard_geom(body, f"{WALLS_BODY}/{side}", WALL_RGBA, type="box",
+                   pos=_vec(*pos, height_m / 2.0), size=_vec(*size, height_m / 2.0))
+
+
+def _add_obstacle(worldbody: ET.Element, k: int, spec: ObstacleSpec) -> None:
+    """A rigid cylinder: fixed, or a mocap body when it moves (its pose is set each substep)."""
+    moving = spec.velocity != (0.0, 0.0)
+    attrs = {"mocap": "true"} if moving else {}
+    body = ET.SubElement(worldbody, "body", name=obstacle_body(k),
+                         pos=_vec(*spec.position, OBSTACLE_HEIGHT_M / 2.0), **attrs)
+    _hard_geom(body, f"{obstacle_body(k)}/cylinder", OBSTACLE_RGBA, type="cylinder",
+               size=_vec(spec.radius, OBSTACLE_HEIGHT_M / 2.0))
+
+
+def _add_ball(worldbody: ET.Element, ball: BallConfig, start: BallStart) -> None:
+    body = ET.SubElement(worldbody, "body", name=BALL_BODY,
+                         pos=_vec(*start.position, ball.radius_m))
+    ET.SubElement(body, "freejoint", name=BALL_JOINT)
+    ET.SubElement(
+        body, "geom", name="ball/sphere", type="sphere", size=_vec(ball.radius_m),
+        mass=_num(ball.mass_kg), rgba=_vec(*BALL_RGBA), condim=str(BALL_CONDIM),
+        priority=str(BALL_PRIORITY),
+        friction=_vec(BALL_SLIDING_FRICTION, BALL_TORSIONAL_FRICTION_M,
+                      ball_rolling_friction_m(ball)),
+    )
+
+
+def _add_robot(
+    worldbody: ET.Element,
+    asset: ET.Element,
+    contact: ET.Element,
+    actuator: ET.Element,
+    robot: RobotModel,
+) -> None:
+    cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
+    x, y, theta = robot.start.pose
+    body = ET.SubElement(worldbody, "body", name=chassis_body(robot.team, robot.id),
+                         pos=_vec(x, y, 0.0), quat=_vec(*yaw_quaternion(theta)))
+    ET.SubElement(body, "freejoint", name=free_joint(robot.team, robot.id))
+    _add_chassis(body, asset, prefix, cfg)
+    _add_flippers(body, prefix, cfg)
+    _add_kicker(body, actuator, robot)
+    for i, gamma in enumerate(cfg.wheel_angles_rad):
+        _add_wheel(body, contact, actuator, robot, i, gamma)
+
+
+def _robot_geom(parent: ET.Element, name: str, rgba: tuple[float, ...], **attrs: str) -> None:
+    ET.SubElement(parent, "geom", name=name, rgba=_vec(*rgba), priority=str(ROBOT_PRIORITY),
+                  friction=_vec(*ROBOT_FRICTION), **attrs)
+
+
+def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotConfig) -> None:
+    """Hexagonal prism in two parts: a heavy base plate and a light upper body."""
+    outline = hexagon(cfg.chassis_apothem_m)
+    base_mass, upper_mass = chassis_masses(cfg)
+    base_top = CHASSIS_CLEARANCE_M + BASE_PLATE_THICKNESS_M
+    for part, bottom, top, mass, rgba in (
+        ("base", CHASSIS_CLEARANCE_M, base_top, base_mass, CHASSIS_RGBA),
+        ("upper", base_top, cfg.chassis_height_m, upper_mass, UPPER_RGBA),
+    ):
+        mesh = prefix + part
+        half = (top - bottom) / 2.0
+        ET.SubElement(asset, "mesh", name=mesh, vertex=_vec(*prism_vertices(outline, half)))
+        _robot_geom(body, mesh, rgba, type="mesh", mesh=mesh, mass=_num(mass),
+                    pos=_vec(0.0, 0.0, bottom + half))
+
+
+def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
+    """Two passive flippers; their inner faces are flipper_gap_m apart."""
+    x_start = cfg.chassis_apothem_m - FLIPPER_ROOT_OVERLAP_M
+    x_end = cfg.chassis_apothem_m + cfg.flipper_length_m
+    y = cfg.flipper_gap_m / 2.0 + FLIPPER_THICKNESS_M / 2.0
+    z = (FLIPPER_BOTTOM_M + FLIPPER_TOP_M) / 2.0
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        _robot_geom(
+            body, prefix + f"flipper_{side}", PART_RGBA, type="box", mass=_num(FLIPPER_MASS_KG),
+            pos=_vec((x_start + x_end) / 2.0, sign * y, z),
+            size=_vec((x_end - x_start) / 2.0, FLIPPER_THICKNESS_M / 2.0,
+                      (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0),
+        )
+
+
+def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotModel) -> None:
+    """A plate flush with the front face, on a slide joint held retracted by a servo."""
+    cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
+    joint = kicker_joint(robot.team, robot.id)
+    kicker = ET.SubElement(
+        body, "body", name=prefix + "kicker",
+        pos=_vec(cfg.chassis_apothem_m - KICKER_THICKNESS_M / 2.0, 0.0, cfg.ball_radius_m),
+    )
+    ET.SubElement(kicker, "joint", name=joint, type="slide", axis=_vec(1.0, 0.0, 0.0),
+                  range=_vec(0.0, KICKER_STROKE_M), damping=_num(KICKER_DAMPING_N_S_M))
+    _robot_geom(kicker, prefix + "kicker_plate", PART_RGBA, type="box", mass=_num(KICKER_MASS_KG),
+                size=_vec(KICKER_THICKNESS_M / 2.0, KICKER_WIDTH_M / 2.0, KICKER_HEIGHT_M / 2.0))
+    ET.SubElement(actuator, "position", name=prefix + "kicker_hold", joint=joint,
+                  kp=_num(KICKER_HOLD_KP_N_M), ctrlrange=_vec(0.0, KICKER_STROKE_M))
+
+
+def _add_wheel(
+    body: ET.Element,
+    contact: ET.Element,
+    actuator: ET.Element,
+    robot: RobotModel,
+    i: int,
+    gamma: float,
+) -> None:
+    """Wheel i: local x is the hinge axis, pointing from the wheel to the chassis centre."""
+    cfg = robot.config
+    r, w, m = cfg.wheel_radius_m, cfg.wheel_width_m, cfg.wheel_mass_kg
+    L = cfg.wheel_distance_m
+    wheel = ET.SubElement(
+        body, "body", name=robot_prefix(robot.team, robot.id) + f"wheel{i}",
+        pos=_vec(L * math.cos(gamma), L * math.sin(gamma), r),
+        axisangle=_vec(0.0, 0.0, 1.0, gamma + math.pi),
+    )
+    # A disc: (1/2) m r^2 about the axle, (1/4) m r^2 + (1/12) m w^2 about a diameter.
+    across = m * r * r / 4.0 + m * w * w / 12.0
+    ET.SubElement(wheel, "inertial", pos=_vec(0.0, 0.0, 0.0), mass=_num(m),
+                  diaginertia=_vec(m * r * r / 2.0, across, across))
+    joint = wheel_joint(robot.team, robot.id, i)
+    ET.SubElement(wheel, "joint", name=joint, type="hinge", axis=_vec(1.0, 0.0, 0.0),
+                  armature=_num(WHEEL_ARMATURE_KG_M2), damping=_num(WHEEL_BEARING_DAMPING_NM_S))
+    capsule = wheel_geom(robot.team, robot.id, i)
+    ET.SubElement(wheel, "geom", name=capsule, type="capsule", size=_vec(r),
+                  fromto=_axle(WHEEL_CONTACT_HALF_LENGTH_M), contype="0", conaffinity="0",
+                  group=str(COLLISION_GROUP), rgba=_vec(*WHEEL_RGBA))
+    ET.SubElement(wheel, "geom", type="cylinder", fromto=_axle(w / 2.0), size=_vec(r),
+                  contype="0", conaffinity="0", group=str(VISUAL_GROUP), rgba=_vec(*WHEEL_RGBA))
+    ET.SubElement(
+        contact, "pair", geom1=FLOOR_GEOM, geom2=capsule, condim=str(WHEEL_PAIR_CONDIM),
+        friction=_vec(WHEEL_AXIAL_FRICTION, WHEEL_ROLLING_FRICTION, 0.0, 0.0, 0.0),
+    )
+    limit = cfg.max_wheel_speed_rad_s
+    ET.SubElement(
+        actuator, "velocity", name=wheel_actuator(robot.team, robot.id, i), joint=joint,
+        kv=_num(WHEEL_SERVO_KV_NM_S), ctrlrange=_vec(-limit, limit),
+        forcerange=_vec(-cfg.max_wheel_torque_nm, cfg.max_wheel_torque_nm),
+    )
+
+
+def _axle(half_length_m: float) -> str:
+    """fromto of a segment along a wheel's local x (its axle), centred on the wheel."""
+    return _vec(-half_length_m, 0.0, 0.0, half_length_m, 0.0, 0.0)
+
+
+def _num(value: float) -> str:
+    """Shortest text that reads back as the same float."""
+    return repr(float(value))
+
+
+def _vec(*values: float) -> str:
+    return " ".join(_num(v) for v in values)
