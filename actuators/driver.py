@@ -19,10 +19,11 @@ changes by more than alpha^a_MAX Delta:
   integrated over Delta; the target is that velocity scaled into the speed limits (direction
   kept);
 - watchdog (no command handed in for the timeout): the target is rest, reached without priority.
-The move towards the target is the target's wheel acceleration (target - u) / Delta, limited
-with the same saturation (3.56) and the command's priority, so with no priority u stays on the
-line to the target. A prioritised move may leave the speed limits (it is not a convex mix of u
-and the target); then the move without priority, which cannot, is used instead.
+The move is the change target - u; its wheel accelerations, change / Delta, are limited with the
+same saturation and the command's priority (3.56), so with no priority u moves along the line to
+the target. A prioritised move can leave the speed limits (it is not a convex combination of u
+and the target); then the move without priority, which cannot, is made instead.
+A command older (by tick) than the one in use is ignored. While braking, no command is in use.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from actuators.saturation import saturate
 from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import Command, Priority
+from primitives.kinematics import wheel_jacobian
 
 _SLACK = 1e-9  # relative float slack when comparing against a limit or a time on the tick grid
 
@@ -53,7 +55,7 @@ class ActuatorDriver:
     def __init__(self, robot: RobotConfig, period_s: float, watchdog_s: float) -> None:
         if not (period_s > 0.0 and watchdog_s > 0.0):
             raise ValueError("period_s and watchdog_s must be positive")
-        self._j = _wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
+        self._j = wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
         self._r = robot.wheel_radius_m
         self._speed_max = robot.max_wheel_speed_rad_s
         self._accel_max = robot.max_wheel_accel_rad_s2
@@ -93,11 +95,9 @@ class ActuatorDriver:
         # (3.56) on the wheel accelerations change / Delta, written per period: the saturation
         # is homogeneous, so limiting change to alpha_MAX Delta gives the same scale factors.
         budget = self._accel_max * self._period
-        modes: tuple[Priority, Priority] = (priority, "none")
-        for mode in modes:
-            u = self._u + self._limit(change, budget, mode)
-            if np.max(np.abs(self._wheels(u))) <= self._speed_max * (1.0 + _SLACK):
-                break
+        u = self._u + self._limit(change, budget, priority)
+        if priority != "none" and np.max(np.abs(self._wheels(u))) > self._speed_max * (1 + _SLACK):
+            u = self._u + self._limit(change, budget, "none")  # a convex mix: within the limits
         return u
 
     def _limit(self, chassis: np.ndarray, limit: float, priority: Priority) -> np.ndarray:
@@ -109,12 +109,3 @@ class ActuatorDriver:
 
     def _wheels(self, chassis: np.ndarray) -> np.ndarray:
         return self._j @ chassis / self._r  # (A1.7)
-
-
-def _wheel_jacobian(angles_rad: tuple[float, ...], distance_m: float) -> np.ndarray:
-    """J of (A1.7) for n wheels, (n, 3): row i is [-sin gamma_i, cos gamma_i, L] (A1.6).
-
-    ERRATA 1: (3.45) prints the second row as [sqrt(3)/2, 1/2, L]; (A1.7) is right.
-    """
-    gamma = np.asarray(angles_rad, dtype=np.float64)
-    return np.column_stack((-np.sin(gamma), np.cos(gamma), np.full_like(gamma, distance_m)))

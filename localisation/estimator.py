@@ -6,10 +6,11 @@ State of each EKF (world frame unless said):
     s = [s_x, s_y] (m/s, ROBOT frame): wheel slip, what the wheels report in excess of the
         chassis' velocity (Gauss-Markov);
     b (rad/s): gyro bias (random walk, prior mean from NoiseConfig).
-Two modes share this state and differ only in the slip process: GRIP (s stays ~0, odometry
-trusted: fixes are averaged over seconds) and SLIP (s wanders at up to ~1 m/s, fixes correct
-the odometry within a few frames). An interacting-multiple-model (IMM) filter weighs them by
-how well each predicts the fixes, so slip episodes are caught without giving up the smoothing.
+Two modes share this state and differ only in the slip process: GRIP (s is the few cm/s of
+creep that wheels always show, correlated over ~0.3 s; odometry is trusted and fixes are
+averaged over seconds) and SLIP (s wanders at up to ~1 m/s; fixes correct the odometry within a
+few frames). An interacting-multiple-model (IMM) filter weighs them by how well each predicts
+the fixes, so slip episodes are caught without giving up the smoothing.
 
 Inputs (times come from the messages' `t`, never from a clock):
     Odometry, every 10 ms: unwrapped wheel angles phi (rad, quantised) and the gyro rate (rad/s).
@@ -18,7 +19,7 @@ Inputs (times come from the messages' `t`, never from a clock):
         with v = v_odo - s and omega = gyro - b (the gyro gives omega: it does not slip);
         posture kinematics p_dot = B(theta) v, theta_dot = omega (A1.3).
     Fix, every 40 ms: world-frame pose with its standard deviations (section 6.1: 4 cm, 0.03 rad).
-        Update: z = [x, y, theta] + noise; theta innovations wrapped to [-pi, pi).
+        Update: z = [x, y, theta] + noise; theta innovations wrapped to (-pi, pi].
         A fix stamped after the last odometry waits for the odometry covering its stamp (the
         interval is split there); a fix stamped earlier is shifted by the odometry displacement
         since its stamp (recorded for HISTORY_S), older ones are dropped.
@@ -41,6 +42,13 @@ from numpy.typing import NDArray
 
 from mermaid_lite.config import NoiseConfig, RobotConfig
 from mermaid_lite.messages import Fix, Odometry
+from primitives.kinematics import (
+    B,
+    discrete_position_step,
+    forward_kinematics,
+    wheel_jacobian,
+    wrap_angle,
+)
 
 Array = NDArray[np.float64]
 
@@ -53,9 +61,9 @@ class SlipModel:
     time_constant_s: float
 
 
-GRIP = SlipModel(sigma_m_s=0.005, time_constant_s=0.05)
+GRIP = SlipModel(sigma_m_s=0.03, time_constant_s=0.3)  # wheel creep, as the MuJoCo world shows
 SLIP = SlipModel(sigma_m_s=0.5, time_constant_s=3.0)
-GRIP_TO_SLIP_PER_S = 0.1  # mode transition rates (1/s): rare slips lasting ~2 s
+GRIP_TO_SLIP_PER_S = 0.02  # mode transition rates (1/s): rare slips lasting ~2 s
 SLIP_TO_GRIP_PER_S = 0.5
 ODOMETRY_VELOCITY_PSD = 0.01**2  # (m/s)^2 s: odometry velocity errors besides slip
 HEADING_PSD = 0.002**2  # rad^2/s: heading errors besides gyro noise
@@ -80,23 +88,6 @@ class PoseEstimate:
     sigma: Array  # (3,) standard deviations of pose
 
 
-def wrap_angle(angle: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _rotation(theta: float) -> Array:
-    """B(theta) of (A1.4): robot frame -> world frame."""
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
-def _wheel_jacobian(angles: tuple[float, ...], distance: float) -> Array:
-    """J of (A1.7): row i is [-sin g_i, cos g_i, L] (ERRATA 1)."""
-    g = np.asarray(angles, dtype=np.float64)
-    return np.column_stack([-np.sin(g), np.cos(g), np.full_like(g, distance)])
-
-
 def _difference(a: Array, b: Array) -> Array:
     """a - b with the heading difference wrapped."""
     d = a - b
@@ -111,16 +102,16 @@ class _Ekf:
         self.x, self.P, self.slip = x, P, slip
 
     def predict(self, dt: float, v_odo: Array, omega_gyro: float, gyro_sigma: float) -> None:
-        """Integrate A1.3 over dt with v = v_odo - s (robot frame) and omega = gyro - b."""
+        """Integrate A1.3 over dt with v = v_odo - s (robot frame) and omega = gyro - b (3.11)."""
         theta, b = self.x[2], self.x[_BIAS]
         omega = omega_gyro - b
-        rot = _rotation(theta + 0.5 * omega * dt)  # mid-interval heading
-        v_robot = v_odo - self.x[_SLIP]
-        dp = rot @ v_robot * dt
-        dp_dtheta = np.array([-dp[1], dp[0]])
+        rot = B(theta + 0.5 * omega * dt)  # mid-interval heading
+        p = discrete_position_step(self.x[0:2], theta, v_odo - self.x[_SLIP], omega, dt)
+        dp = p - self.x[0:2]
+        dp_dtheta = np.array([-dp[1], dp[0]])  # sinc(omega dt / 2) ~ 1 in the Jacobian
         decay = math.exp(-dt / self.slip.time_constant_s)
 
-        self.x[0:2] += dp
+        self.x[0:2] = p
         self.x[2] = wrap_angle(theta + omega * dt)
         self.x[_SLIP] *= decay
 
@@ -166,16 +157,13 @@ def _combine(weights: Array, filters: list[_Ekf]) -> tuple[Array, Array]:
 
 
 class PoseEstimator:
-    """IMM (GRIP, SLIP) of EKFs on [x, y, theta, s_x, s_y, b]: predict on odometry, update on fixes."""
+    """IMM of two EKFs (GRIP, SLIP): predict on odometry, update on fixes."""
 
     def __init__(self, robot: RobotConfig, noise: NoiseConfig) -> None:
-        # r * pinv(J) maps wheel speeds (rad/s) to robot-frame [vx, vy, omega].
-        self._wheels_to_chassis = robot.wheel_radius_m * np.linalg.pinv(
-            _wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
-        )
+        self._J = wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
+        self._r = robot.wheel_radius_m
         self._gyro_sigma = noise.gyro.sigma_rad_s
         self._gyro_bias0 = noise.gyro.bias_rad_s
-        self._modes = (GRIP, SLIP)
         self._filters: list[_Ekf] = []
         self._mu = np.array([0.9, 0.1])  # mode probabilities after the last fix
         self._prior = self._mu  # mode probabilities at the next fix, before it
@@ -206,7 +194,7 @@ class PoseEstimator:
         if last is None:
             return
         dphi = np.subtract(msg.wheel_angles_rad, last.wheel_angles_rad)
-        self._v_odo = (self._wheels_to_chassis @ (dphi / (msg.t - last.t)))[:2]
+        self._v_odo = forward_kinematics(self._J, self._r, dphi / (msg.t - last.t))[:2]
         omega_mean = 0.5 * (last.gyro_rad_s + msg.gyro_rad_s)  # trapezoid over the interval
         if not self.ready:
             return
@@ -223,18 +211,18 @@ class PoseEstimator:
         """Correct with a world-frame pose fix (or initialise from the first one)."""
         if not self.ready:
             self._initialise(msg)
-        elif msg.t > self._t:
-            kept = [f for f in self._pending if msg.t - HISTORY_S <= f.t != msg.t]
+        elif msg.t > self._t:  # wait for the odometry covering msg.t
+            kept = [f for f in self._pending if f.t != msg.t and f.t >= msg.t - HISTORY_S]
             self._pending = sorted([*kept, msg], key=lambda fix: fix.t)
-        elif msg.t > self._t_fix:
-            then = next((pose for t, pose in self._history if t >= msg.t), None)
-            if then is not None:
-                self._update(msg, _difference(self.estimate().pose, then))
+        elif msg.t > self._t_fix and self._history and self._history[0][0] <= msg.t:
+            then = next(pose for t, pose in self._history if t >= msg.t)
+            self._update(msg, _difference(self.estimate().pose, then))
+        # else: older than the last fix used or than the history: dropped.
 
     def estimate(self) -> PoseEstimate:
         """The current estimate (call only when `ready`)."""
-        x, P = _combine(self._mu, self._filters)
-        v_world = _rotation(x[2]) @ (self._v_odo - x[_SLIP])
+        x, P = _combine(self._prior, self._filters)
+        v_world = B(x[2]) @ (self._v_odo - x[_SLIP])
         return PoseEstimate(
             t=self._t,
             pose=x[_POSE],
@@ -246,7 +234,7 @@ class PoseEstimator:
         x = np.array([*fix.pose, 0.0, 0.0, self._gyro_bias0])
         x[2] = wrap_angle(x[2])
         self._filters = []
-        for mode in self._modes:
+        for mode in (GRIP, SLIP):
             sigma0 = [*fix.sigma, mode.sigma_m_s, mode.sigma_m_s, GYRO_BIAS_SIGMA0_RAD_S]
             self._filters.append(_Ekf(x.copy(), np.diag(np.square(sigma0)), mode))
         last = self._last_odometry

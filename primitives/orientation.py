@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from itertools import permutations
 from dataclasses import dataclass, field
+from itertools import permutations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -144,7 +144,7 @@ def torque_closed_loop_poles(K: float, b: float, T: float) -> NDArray[np.complex
 class TorqueOrientationParams:
     """Lead zero b and desired closed-loop poles (z-plane) of section 3.3.2; α_r feed-forward.
 
-    `eta` (= K T², dimensionless) is computed from them (ERRATA 3): ≈ 0.463 for the defaults.
+    `eta` (= K T², dimensionless) is computed from them (ERRATA 3): 0.4638 for the defaults.
     """
 
     b: float = THESIS_LEAD_ZERO

@@ -140,5 +140,5 @@ def overshoot_free_lambda(
         raise ValueError(f"lambda_desired must be > 0 rad/s, got {lambda_desired!r}")
     e0_, e_dot0_ = np.asarray(e0, dtype=np.float64), np.asarray(e_dot0, dtype=np.float64)
     closing = e0_ * e_dot0_ < 0.0
-    lam = max(lambda_desired, *(-e_dot0_[closing] / e0_[closing]).tolist())
-    return float(min(lam, lambda_max))
+    lam = float(np.max(-e_dot0_[closing] / e0_[closing], initial=lambda_desired))
+    return min(lam, lambda_max)

@@ -15,7 +15,7 @@ TIMING = TimingConfig()
 DT = TIMING.actuator_period_s
 WATCHDOG_STEPS = round(TIMING.watchdog_s / DT)
 ROBOT3 = RobotConfig()
-ROBOT4 = RobotConfig(name="quad", wheel_angles_rad=(math.pi / 4, 3 * math.pi / 4, -3 * math.pi / 4, -math.pi / 4))
+ROBOT4 = RobotConfig(name="quad", wheel_angles_rad=tuple(math.pi / 4 * k for k in (1, 3, -3, -1)))
 ROBOTS = pytest.mark.parametrize("robot", [ROBOT3, ROBOT4], ids=["3 wheels", "4 wheels"])
 OMEGA = ROBOT3.max_wheel_speed_rad_s
 ALPHA = ROBOT3.max_wheel_accel_rad_s2
@@ -42,6 +42,11 @@ def peak(x: np.ndarray) -> float:
     return float(np.max(np.abs(x)))
 
 
+def along(u: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """The projection of u on the line of `direction` (equal to u iff u is parallel to it)."""
+    return (u @ direction) / (direction @ direction) * direction
+
+
 def cmd(value, kind="velocity", priority="none", tick=0) -> Command:
     return Command(tick=tick, t=tick * TIMING.tick_s, kind=kind, value=tuple(value),
                    priority=priority, period_s=TIMING.navigation_period_s, action="test",
@@ -65,7 +70,9 @@ def speed_limited(robot: RobotConfig, u: np.ndarray) -> np.ndarray:
 
 
 @ROBOTS
-@pytest.mark.parametrize("target", [(0.5, 0.0, 0.0), (1.5, -1.0, 4.0), (3.0, 2.0, 0.0), (0.0, 0.0, 25.0)])
+@pytest.mark.parametrize(
+    "target", [(0.5, 0.0, 0.0), (1.5, -1.0, 4.0), (3.0, 2.0, 0.0), (0.0, 0.0, 25.0)]
+)
 def test_velocity_step_ramps_at_the_acceleration_limit_along_the_target(robot, target):
     driver = make(robot)
     goal = speed_limited(robot, np.array(target))
@@ -93,7 +100,7 @@ def test_wheel_speeds_follow_A17_for_the_default_robot():
 @pytest.mark.parametrize("mode", ["linear", "angular"])
 def test_prioritised_part_ramps_first_and_is_kept(robot, mode):
     driver = make(robot)
-    target = np.array([2.0, 0.0, 10.0])  # 2 m/s needs ~17 rad/s, 10 rad/s 20 rad/s: too much
+    target = np.array([2.0, 0.0, 10.0])  # together beyond omega_MAX, each part alone within
     driver.command(cmd(target, priority=mode), 0.0)
     outputs = run(driver, 1, 400)
     assert_within_limits(outputs, np.zeros(robot.n_wheels))
@@ -127,7 +134,35 @@ def test_acceleration_command_integrates_exactly_when_unsaturated(robot):
     assert peak(jacobian(robot) @ a) < ALPHA
     driver.command(cmd(a, kind="acceleration"), 0.0)
     for k, out in enumerate(run(driver, 1, 30), start=1):
-        np.testing.assert_allclose(chassis(robot, out.speeds_rad_s), k * DT * a, rtol=1e-9, atol=1e-12)
+        u = chassis(robot, out.speeds_rad_s)
+        np.testing.assert_allclose(u, k * DT * a, rtol=1e-9, atol=1e-12)
+
+
+@ROBOTS
+@pytest.mark.parametrize("priority", ["none", "linear", "angular"])
+def test_integrated_velocity_keeps_the_acceleration_direction_at_the_speed_limit(robot, priority):
+    driver = make(robot)
+    a = np.array([1.0, 0.5, 2.0])
+    assert peak(jacobian(robot) @ a) < ALPHA  # the acceleration itself is not saturated
+    driver.command(cmd(a, kind="acceleration", priority=priority), 0.0)
+    outputs = run(driver, 1, 300)
+    assert_within_limits(outputs, np.zeros(robot.n_wheels))
+    np.testing.assert_allclose(peak(outputs[-1].speeds_rad_s), OMEGA)
+    for out in outputs:
+        u = chassis(robot, out.speeds_rad_s)
+        np.testing.assert_allclose(u, along(u, a), atol=1e-9)
+
+
+@ROBOTS
+def test_acceleration_saturated_with_angular_priority_drops_the_linear_part_at_the_limit(robot):
+    driver = make(robot)
+    driver.command(cmd((5.0, 0.0, 0.0)), 0.0)
+    run(driver, 1, 200)  # at the speed limit along x
+    driver.command(cmd((0.0, 20.0, 50.0), kind="acceleration", priority="angular", tick=1), 2.0)
+    outputs = run(driver, 201, 260)
+    u = np.array([chassis(robot, o.speeds_rad_s) for o in outputs])
+    np.testing.assert_allclose(u[:, 1], 0.0, atol=1e-9)  # angular alone takes alpha_MAX
+    assert np.all(np.diff(u[:, 2]) > 0.0)
 
 
 @ROBOTS
@@ -137,11 +172,12 @@ def test_saturated_acceleration_keeps_its_direction_up_to_the_speed_limit(robot)
     driver.command(cmd(a, kind="acceleration"), 0.0)
     outputs = run(driver, 1, 250)
     assert_within_limits(outputs, np.zeros(robot.n_wheels))
-    assert peak(np.diff([o.speeds_rad_s for o in outputs[:50]], axis=0)) / DT == pytest.approx(ALPHA)
+    ramp = np.diff([o.speeds_rad_s for o in outputs[:50]], axis=0) / DT
+    np.testing.assert_allclose(np.max(np.abs(ramp), axis=1), ALPHA)  # the limit, every step
     assert peak(outputs[-1].speeds_rad_s) == pytest.approx(OMEGA)
     for out in outputs:
         u = chassis(robot, out.speeds_rad_s)
-        np.testing.assert_allclose(u, (u @ a) / (a @ a) * a, atol=1e-9)
+        np.testing.assert_allclose(u, along(u, a), atol=1e-9)
 
 
 @ROBOTS
@@ -157,25 +193,35 @@ def test_sideways_acceleration_at_the_speed_limit_turns_the_velocity(robot):
     assert np.all(np.diff(vy) > 0.0) and vy[-1] > 0.5
 
 
+@pytest.mark.parametrize("start", [0, 3, 17, 46, 104])  # 17, 46, 104: differences round low
+def test_watchdog_triggers_exactly_after_the_timeout(start):
+    driver = make(ROBOT3, TIMING.watchdog_s)
+    driver.command(cmd((1.0, 0.0, 0.0)), start * DT)
+    outputs = run(driver, start + 1, start + WATCHDOG_STEPS + 1)
+    assert [o.watchdog for o in outputs] == [False] * (WATCHDOG_STEPS - 1) + [True, True]
+
+
 @ROBOTS
-def test_watchdog_brakes_after_exactly_the_timeout_and_a_new_command_resumes(robot):
+@pytest.mark.parametrize("priority", ["none", "linear"])
+def test_watchdog_brakes_along_the_motion_and_a_new_command_resumes(robot, priority):
     driver = make(robot, TIMING.watchdog_s)
-    driver.command(cmd((1.5, 0.5, 3.0), tick=4), 0.0)
-    first = run(driver, 1, 7)
-    driver.command(cmd((1.5, 0.5, 3.0), tick=8), 8 * DT)  # refreshed at step 8
-    second = run(driver, 8, 300)
-    outputs = first + second
-    steps = range(1, 301)
-    assert [o.watchdog for o in outputs] == [i >= 8 + WATCHDOG_STEPS for i in steps]
-    assert [o.command_tick for o in outputs] == [4] * 7 + [8] * WATCHDOG_STEPS + [-1] * (300 - 7 - WATCHDOG_STEPS)
+    every = round(TIMING.navigation_period_s / DT)
+    outputs = []
+    for i in range(1, 301):
+        if i <= 100 and i % every == 0:  # navigation sends until step 100, then falls silent
+            driver.command(cmd((1.5, 0.5, 3.0), priority=priority, tick=i), i * DT)
+        outputs.append(driver.step(i * DT))
+    trigger = 100 + WATCHDOG_STEPS
+    assert [o.watchdog for o in outputs] == [i >= trigger for i in range(1, 301)]
+    assert [o.command_tick for o in outputs[trigger - 2:]] == [100] + [-1] * (301 - trigger)
     assert_within_limits(outputs, np.zeros(robot.n_wheels))
-    braking = np.array([o.speeds_rad_s for o in outputs[8 + WATCHDOG_STEPS - 2:]])
+    braking = np.array([o.speeds_rad_s for o in outputs[trigger - 2:]])
+    np.testing.assert_allclose(chassis(robot, braking[0]), [1.5, 0.5, 3.0], atol=1e-9)
     assert np.all(np.diff(np.abs(braking), axis=0) <= 1e-12)  # every wheel slows down
     np.testing.assert_array_equal(braking[-1], 0.0)
-    u_trigger = chassis(robot, braking[0])
-    for speeds in braking:  # the brake keeps the direction of motion
+    for speeds in braking:  # the brake keeps the direction of motion, whatever the priority
         u = chassis(robot, speeds)
-        np.testing.assert_allclose(u, (u @ u_trigger) / (u_trigger @ u_trigger) * u_trigger, atol=1e-9)
+        np.testing.assert_allclose(u, along(u, np.array([1.5, 0.5, 3.0])), atol=1e-9)
     driver.command(cmd((0.5, 0.0, 0.0), tick=300), 300 * DT)
     resumed = run(driver, 301, 300 + WATCHDOG_STEPS - 1)
     assert not any(o.watchdog for o in resumed)

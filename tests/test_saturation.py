@@ -25,8 +25,8 @@ priorities = st.sampled_from(["none", "linear", "angular"])
 @st.composite
 def parts(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray]:
     """(phi_v, phi_omega) for 3 to 6 wheels; general vectors, not only a robot's image."""
-    n = draw(st.integers(3, 6))
-    return draw(arrays(np.float64, n, elements=values)), draw(arrays(np.float64, n, elements=values))
+    wheels = arrays(np.float64, draw(st.integers(3, 6)), elements=values)
+    return draw(wheels), draw(wheels)
 
 
 def peak(x: np.ndarray) -> float:
@@ -80,6 +80,13 @@ def scales(sat, mode: str) -> tuple[float, float]:
     return (sat.k_linear, sat.k_angular) if mode == "linear" else (sat.k_angular, sat.k_linear)
 
 
+def assert_no_effort_left(wheels: np.ndarray, other: np.ndarray, limit: float) -> None:
+    """Saturated, and the other part could not grow: a wheel at the limit it pushes outwards."""
+    assert peak(wheels) == pytest.approx(limit, rel=1e-12)
+    pinned = (np.abs(wheels) >= limit * (1 - 1e-9)) & (np.sign(wheels) == np.sign(other))
+    assert pinned.any()
+
+
 @pytest.mark.parametrize("mode", ["linear", "angular"])
 @given(p=parts(), fraction=st.floats(0.01, 0.99))
 def test_priority_part_that_fits_is_untouched_and_the_other_gets_the_rest(mode, p, fraction):
@@ -91,7 +98,7 @@ def test_priority_part_that_fits_is_untouched_and_the_other_gets_the_rest(mode, 
     assert k_first == 1.0
     assert 0.0 <= k_second < 1.0
     np.testing.assert_allclose(sat.wheels, first + k_second * second, rtol=0, atol=1e-12 * limit)
-    assert peak(sat.wheels) == pytest.approx(limit, rel=1e-12)  # (3.52)/(3.54): no effort unused
+    assert_no_effort_left(sat.wheels, second, limit)  # (3.52)/(3.54)
 
 
 @pytest.mark.parametrize("mode", ["linear", "angular"])
@@ -123,18 +130,14 @@ def test_zero_vectors_pass_through(mode):
     assert (sat.k_linear, sat.k_angular) == (1.0, 1.0)
 
 
-def test_linear_part_alone_exactly_at_the_limit_drops_the_angular_part():
-    phi_v = np.array([2.0, -1.0, -1.0])
-    sat = saturate(phi_v, [1.0, 1.0, 1.0], 2.0, "linear")
-    assert (sat.k_linear, sat.k_angular) == (1.0, 0.0)
-    assert np.array_equal(sat.wheels, phi_v)
-
-
-def test_angular_part_alone_exactly_at_the_limit_drops_the_linear_part():
-    phi_w = np.array([2.0, 2.0, 2.0])
-    sat = saturate([1.0, -0.5, -0.5], phi_w, 2.0, "angular")
-    assert (sat.k_linear, sat.k_angular) == (0.0, 1.0)
-    assert np.array_equal(sat.wheels, phi_w)
+@pytest.mark.parametrize("mode", ["linear", "angular"])
+def test_part_alone_exactly_at_the_limit_drops_the_other(mode):
+    # The thesis' rule, although half of the other part would still fit (wheel 1 moves inwards).
+    first, other = np.array([2.0, -0.5, -1.5]), np.array([-1.0, -1.0, -1.0])
+    phi_v, phi_w = (first, other) if mode == "linear" else (other, first)
+    sat = saturate(phi_v, phi_w, 2.0, mode)
+    assert scales(sat, mode) == (1.0, 0.0)
+    assert np.array_equal(sat.wheels, first)
 
 
 @pytest.mark.parametrize("mode", ["linear", "angular"])
@@ -142,6 +145,7 @@ def test_empty_priority_part_leaves_all_the_effort_to_the_other(mode):
     first, other = np.zeros(3), np.array([3.0, -1.5, 1.5])
     phi_v, phi_w = (first, other) if mode == "linear" else (other, first)
     sat = saturate(phi_v, phi_w, 2.0, mode)
+    assert scales(sat, mode) == (1.0, pytest.approx(2.0 / 3.0))
     np.testing.assert_allclose(sat.wheels, [2.0, -1.0, 1.0])
 
 
@@ -150,7 +154,7 @@ def test_empty_priority_part_leaves_all_the_effort_to_the_other(mode):
     [
         ([1.0, 1.0, 1.0], [1.0, 1.0, 1.0], 0.0, "none"),
         ([1.0, 1.0, 1.0], [1.0, 1.0], 1.0, "none"),
-        ([3.0, 3.0, 3.0], [1.0, 1.0, 1.0], 1.0, "both"),
+        ([1.0, 1.0, 1.0], [1.0, 1.0, 1.0], 5.0, "both"),  # even when nothing saturates
     ],
 )
 def test_invalid_arguments_are_rejected(phi_v, phi_w, limit, priority):

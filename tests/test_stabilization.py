@@ -1,4 +1,4 @@
-"""Point stabilization (section 3.1): the discrete law is exact on (3.11), the continuous one not."""
+"""Point stabilization (section 3.1): (3.12) is exact on the model (3.11); (3.2) is not."""
 
 from __future__ import annotations
 

@@ -18,8 +18,10 @@ import numpy as np
 from mermaid_lite.messages import CommandKind, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import StabilizeParams
-from primitives import orientation, stabilization
 from primitives.kinematics import wrap_angle
+from primitives.orientation import OrientationReference, VelocityOrientationParams, orientation_velocity
+from primitives.stabilization import (StabilizationParams, continuous_stabilization,
+                                      discrete_stabilization)
 
 
 class Status(enum.Enum):
@@ -90,7 +92,10 @@ class GoToPosture(PrimitiveAction):
     ) -> None:
         self.goal = np.asarray(goal, dtype=float)
         self.params = params
-        self.poles = np.full(2, params.position_pole_rad_s)
+        pole = params.position_pole_rad_s
+        self.position_params = StabilizationParams((pole, pole))
+        self.orientation_params = VelocityOrientationParams(params.orientation_pole_z)
+        self.reference = OrientationReference(float(self.goal[2]))
         self.position_tolerance_m = position_tolerance_m
         self.angle_tolerance_rad = angle_tolerance_rad
         self.hold_s = hold_s
@@ -100,12 +105,12 @@ class GoToPosture(PrimitiveAction):
         self._held_since = None
 
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
-        p, theta = beliefs.position, beliefs.theta
-        omega = orientation.velocity_control(self.goal[2], theta, self.params.orientation_pole_z, period_s)
+        p, theta, p_g = beliefs.position, beliefs.theta, self.goal[:2]
+        omega = orientation_velocity(theta, self.reference, period_s, self.orientation_params)
         if self.params.law == "discrete":
-            v = stabilization.stabilize_discrete(p, theta, omega, self.goal[:2], self.poles, period_s)
+            v = discrete_stabilization(p, p_g, theta, omega, period_s, self.position_params)
         else:
-            v = stabilization.stabilize_continuous(p, theta, self.goal[:2], self.poles)
+            v = continuous_stabilization(p, p_g, theta, self.position_params)
         self._track_hold(beliefs)
         return ChassisCommand(
             "velocity", np.array([v[0], v[1], omega]), self.params.priority,

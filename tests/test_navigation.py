@@ -1,0 +1,94 @@
+"""The behaviour / primitive-action runtime, driven with scripted beliefs and single ticks."""
+
+import numpy as np
+import pytest
+
+from mermaid_lite.messages import RosterEntry
+from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction, Status
+from mermaid_lite.navigation.behaviours import Behaviour, Idle, Stabilize, behaviour_for
+from mermaid_lite.navigation.beliefs import Beliefs
+from mermaid_lite.navigation.runtime import Runtime
+from mermaid_lite.scenario import StabilizeParams
+from primitives.kinematics import discrete_position_step
+
+
+def beliefs(t, pose):
+    return Beliefs(t=t, pose=np.array(pose, dtype=float), velocity=np.zeros(3))
+
+
+class Recording(Hold):
+    def __init__(self, name, log):
+        self.name, self.log = name, log
+
+    def initialise(self, b):
+        self.log.append(("initialise", self.name))
+
+    def terminate(self):
+        self.log.append(("terminate", self.name))
+
+
+class Switcher(Behaviour):
+    """Picks action `a` before t = 1 s and `b` after."""
+
+    name = "switcher"
+
+    def __init__(self, log):
+        self.a, self.b = Recording("a", log), Recording("b", log)
+
+    def update(self, b):
+        return self.a if b.t < 1.0 else self.b
+
+
+def test_exactly_one_action_in_charge_and_switches_are_clean():
+    log = []
+    runtime = Runtime(Switcher(log), 0.04)
+    for t in (0.0, 0.5, 1.0, 1.5):
+        runtime.step(beliefs(t, (0, 0, 0)), t)
+    assert log == [("initialise", "a"), ("terminate", "a"), ("initialise", "b")]
+    assert runtime.active is runtime.behaviour.b
+
+
+def test_the_measured_period_is_handed_to_the_action():
+    seen = []
+
+    class Probe(Hold):
+        def step(self, b, period_s):
+            seen.append(period_s)
+            return super().step(b, period_s)
+
+    class Always(Behaviour):
+        name = "always"
+
+        def update(self, b):
+            return probe
+
+    probe = Probe()
+    runtime = Runtime(Always(), nominal_period_s=0.04)
+    for now in (10.0, 10.05, 10.08, 10.08, 10.2):
+        runtime.step(beliefs(now, (0, 0, 0)), now)
+    assert seen == pytest.approx([0.04, 0.05, 0.03, 0.04, 0.12])  # first and zero: nominal
+
+
+@pytest.mark.parametrize("law", ["discrete", "continuous"])
+@pytest.mark.parametrize("start", [(-2.0, 1.5, 3.14159), (1.0, -1.0, -2.0), (0.3, 0.2, 0.0)])
+def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, start):
+    action = GoToPosture(np.zeros(3), StabilizeParams(law=law))
+    runtime = Runtime(Stabilize(action), 0.04)
+    pose, t, period = np.array(start), 0.0, 0.04
+    for _ in range(400):
+        decision = runtime.step(beliefs(t, pose), t)
+        vx, vy, omega = decision.command.value
+        assert decision.command.kind == "velocity"
+        pose = np.array([*discrete_position_step(pose[:2], pose[2], np.array([vx, vy]), omega,
+                                                  period), pose[2] + omega * period])
+        t += period
+    assert np.linalg.norm(pose[:2]) < 1e-3 and abs(pose[2]) < 1e-3
+    assert decision.status is Status.SUCCESS
+
+
+def test_roster_entries_pick_their_behaviour():
+    assert isinstance(behaviour_for(None), Idle)
+    assert isinstance(behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0))),
+                      Stabilize)
+    assert isinstance(behaviour_for(RosterEntry(team="blue", id=2, task="idle")), Idle)
+    assert isinstance(Idle().update(beliefs(0, (0, 0, 0))), PrimitiveAction)
