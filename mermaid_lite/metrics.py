@@ -50,6 +50,16 @@ def overshoot(error: np.ndarray) -> float:
     return max(0.0, float(crossed.max()) / abs(error[0]))
 
 
+def heading_error(error: np.ndarray) -> np.ndarray:
+    """Heading error, continuous in time, towards the turn of the goal the robot ends at.
+
+    Starting half a turn away, either way round is a correct answer (the estimate's noise
+    decides); the error is measured against the goal angle + 2 pi k the robot converges to.
+    """
+    unwrapped = np.unwrap(error)
+    return unwrapped - (unwrapped[-1] - wrap_angle(float(unwrapped[-1])))
+
+
 def _round(value: Any) -> Any:
     if isinstance(value, float):
         return round(value, DIGITS)
@@ -113,7 +123,7 @@ class RunMetrics:
             return {}
         t = np.array(self.times)
         error = np.array(self.poses) - np.array(entry.goal)
-        error[:, 2] = [wrap_angle(a) for a in error[:, 2]]
+        error[:, 2] = heading_error(error[:, 2])
         band = entry.stabilize.settle_band
         settling = {axis: settling_time(t, error[:, i], band) for i, axis in enumerate(AXES)}
         achieved = all(value is not None for value in settling.values())

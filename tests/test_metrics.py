@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from mermaid_lite.metrics import overshoot, settling_time
+from mermaid_lite.metrics import heading_error, overshoot, settling_time
+from primitives.kinematics import wrap_angle
 
 
 def test_settling_time_of_a_first_order_decay_matches_the_analytic_value():
@@ -33,3 +34,14 @@ def test_overshoot_is_the_excursion_past_the_goal_as_a_fraction():
     assert overshoot(error) == pytest.approx(expected)
     assert overshoot(-error) == pytest.approx(expected)
     assert 0.2 < expected < 0.3
+
+
+def test_heading_error_follows_the_way_the_robot_actually_turned():
+    t = np.linspace(0.0, 5.0, 501)
+    # From just under +pi, the robot turns the "long" way (positive) and ends at 2 pi = 0.
+    turn_positive = np.array([wrap_angle(3.14 + (2 * np.pi - 3.14) * (1 - np.exp(-3 * s))) for s in t])
+    error = heading_error(turn_positive)
+    assert error[0] == pytest.approx(3.14 - 2 * np.pi) and abs(error[-1]) < 1e-5
+    assert overshoot(error) == 0.0
+    turn_negative = np.array([3.14 * np.exp(-3 * s) for s in t])
+    assert heading_error(turn_negative) == pytest.approx(turn_negative)

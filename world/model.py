@@ -32,18 +32,20 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig, TimingConfig
 from mermaid_lite.scenario import BallStart, ObstacleSpec, RobotStart
 
 # --- Solver -----------------------------------------------------------------------------------
 # Elliptic cones with a large impratio make rolling friction decelerate the ball at C_rr g at
-# any speed (PLATFORM-NOTES) and keep the wheels from creeping. implicitfast integrates the
-# velocity servos' damping implicitly (the actuator docs recommend it).
+# any speed (PLATFORM-NOTES). The `discrete` integrator (MuJoCo >= 4.0) solves the contacts
+# together with the velocity servos' implicit damping. Under implicitfast, measured here, the
+# servos' switch between implicit damping and saturated torque made the wheels judder (per-tick
+# wheel accelerations of 15-25-25 rad/s^2 on a 22 rad/s^2 ramp), and the two coincident
+# contacts of each wheel capsule built up opposing forces that snapped every few hundred ms
+# (speed jumps of 0.1 rad/s at constant set-points); under `discrete` both are gone.
 CONE = "elliptic"
 IMPRATIO = 10.0  # dimensionless
-INTEGRATOR = "implicitfast"
+INTEGRATOR = "discrete"
 GRAVITY_M_S2 = 9.81
 
 # --- Contact priorities and parameters ----------------------------------------------------------
@@ -54,7 +56,11 @@ ROBOT_PRIORITY = 3
 FLOOR_FRICTION = (1.0, 0.005, 0.0001)  # sliding, torsional (m), rolling (m)
 ROBOT_FRICTION = (0.5, 0.005, 0.0001)  # chassis, flippers, kicker
 HARD_FRICTION = (0.3, 0.005, 0.0001)
-HARD_SOLREF = (0.01, 0.15)  # time constant (s), damping ratio: the ball rebounds
+# Time constant (s), damping ratio: a soft, lightly damped spring, so the ball rebounds. The
+# discrete integrator adds damping of order h / time constant, and replaces rows whose time
+# constant x damping ratio is below the physics step by non-bouncing ones: measured rebound
+# e = 0.4 at 1 m/s, 0.5 at 3 m/s, with 3 mm and 11 mm of penetration.
+HARD_SOLREF = (0.05, 0.1)
 BALL_SLIDING_FRICTION = 0.7
 BALL_TORSIONAL_FRICTION_M = 0.005
 BALL_CONDIM = 6
@@ -63,24 +69,35 @@ BALL_CONDIM = 6
 BALL_ROLLING_FACTOR = 1.4  # mu_roll / (C_rr r), dimensionless
 
 # --- Wheels and motors --------------------------------------------------------------------------
-WHEEL_AXIAL_FRICTION = 0.01  # along the axle: the rollers turn freely
+# Friction of the wheel-floor pairs. With elliptic cones, a wheel sliding along its axle needs
+# some slip along its rolling direction to transmit traction there, in proportion to the axial
+# coefficient: 0.001 (a roller bearing's rolling resistance) keeps that slip small.
+WHEEL_AXIAL_FRICTION = 0.001  # along the axle: the rollers turn freely
 WHEEL_ROLLING_FRICTION = 1.2  # along the rolling direction: rubber on carpet
 WHEEL_PAIR_CONDIM = 3
 # A capsule touches a plane at both ends of its segment. A wheel-wide capsule would touch at
-# L -+ w/2 and scrub (full slip, opposite ways) whenever the robot turns; a short one touches
-# at one point, as a Swedish wheel's roller does.
-WHEEL_CONTACT_HALF_LENGTH_M = 0.001
-WHEEL_SERVO_KV_NM_S = 10.0  # velocity servo gain, N m per rad/s of speed error
+# L -+ w/2 and scrub (full slip, opposite ways) whenever the robot turns, losing a fifth of
+# its yaw rate; a very short one touches at one point (two coincident contacts), as a Swedish
+# wheel's roller does. The visual cylinder keeps the wheel's width.
+WHEEL_CONTACT_HALF_LENGTH_M = 1e-6
+# Velocity servo gain, N m per rad/s (4 N m at 0.4 rad/s of error). Swept 5-30 on the thesis'
+# stabilisation run (section 7.1): 10 follows the driver's 22 rad/s^2 ramps most closely; a
+# softer servo lags more as the load changes, a stiffer one saturates and catches up later.
+WHEEL_SERVO_KV_NM_S_PER_RAD = 10.0
 # Rotor inertia seen at the wheel through the 21:1 gear: about 6.5e-6 kg m^2 (a RE35-class
 # rotor) times 21^2.
 WHEEL_ARMATURE_KG_M2 = 6.5e-6 * 21.0**2
-WHEEL_BEARING_DAMPING_NM_S = 1e-3  # N m per rad/s
+WHEEL_BEARING_DAMPING_NM_S_PER_RAD = 1e-3
 
 # --- Chassis ------------------------------------------------------------------------------------
 HEX_SIDES = 6
 CHASSIS_CLEARANCE_M = 0.03  # floor to the underside of the base plate
 BASE_PLATE_THICKNESS_M = 0.05
 BASE_PLATE_MASS_FRACTION = 0.8  # of the chassis' own mass: batteries and motors sit low
+# Ballast in the base plate, placed to bring the centre of mass onto the chassis' vertical axis
+# (the flippers and kicker sit at the front): the robot then spins without a centripetal load.
+BALLAST_MASS_KG = 1.0
+BALLAST_SIZE_M = 0.04  # edge of the ballast cube
 FLIPPER_THICKNESS_M = 0.02
 FLIPPER_ROOT_OVERLAP_M = 0.03  # flippers start this far inside the front face
 FLIPPER_BOTTOM_M = 0.03  # height of the flippers' lower edge above the floor
@@ -91,8 +108,8 @@ KICKER_WIDTH_M = 0.16
 KICKER_HEIGHT_M = 0.08  # centred on the ball's centre height
 KICKER_MASS_KG = 0.5
 KICKER_STROKE_M = 0.05
-KICKER_HOLD_KP_N_M = 2000.0  # position servo holding the plate retracted
-KICKER_DAMPING_N_S_M = 60.0  # about critical for the plate on that spring
+KICKER_HOLD_KP_N_PER_M = 2000.0  # position servo holding the plate retracted
+KICKER_DAMPING_N_S_PER_M = 60.0  # about critical for the plate on that spring
 
 # --- Field furniture ----------------------------------------------------------------------------
 LINE_HALF_THICKNESS_M = 0.0005  # painted lines: flat boxes just above the floor
@@ -117,14 +134,17 @@ UPPER_RGBA = (0.6, 0.6, 0.65, 1.0)
 PART_RGBA = (0.75, 0.75, 0.75, 1.0)
 WHEEL_RGBA = (0.1, 0.1, 0.1, 1.0)
 VISUAL_GROUP = 1  # wheel look-alike cylinders
-COLLISION_GROUP = 3  # wheel capsules (hidden in the default viewer)
+HIDDEN_GROUP = 3  # wheel capsules and ballast (hidden in the default viewer)
 
 Point = tuple[float, float]
+Point3 = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
-class RobotModel:
-    """One robot to build: who it is, what it is, where it starts."""
+class RobotEntry:
+    """A robot of the world: who it is, what it is, where it starts.
+
+    `team` and `id` name it; `start.team` and `start.id` are not used."""
 
     team: str
     id: int
@@ -170,6 +190,7 @@ def obstacle_body(k: int) -> str:
 
 BALL_BODY = "ball"
 BALL_JOINT = "ball/free"
+BALL_GEOM = "ball/sphere"
 FLOOR_GEOM = "floor"
 YELLOW_GOAL = "goal/yellow"
 BLUE_GOAL = "goal/blue"
@@ -178,12 +199,6 @@ WALLS_BODY = "walls"
 
 # ---------------------------------------------------------------------------------------------
 # Pure geometry
-
-
-def wheel_jacobian(config: RobotConfig) -> np.ndarray:
-    """J of (A1.7): row i = [-sin g_i, cos g_i, L], so r phi_dot = J (vx, vy, omega)."""
-    g = np.asarray(config.wheel_angles_rad, dtype=np.float64)
-    return np.column_stack([-np.sin(g), np.cos(g), np.full_like(g, config.wheel_distance_m)])
 
 
 def ball_rolling_friction_m(ball: BallConfig) -> float:
@@ -243,14 +258,47 @@ def _circle(radius_m: float, n: int) -> list[Point]:
     ]
 
 
+def flipper_box(config: RobotConfig, sign: float) -> tuple[Point3, Point3]:
+    """(centre, half sizes) of the flipper on the left (sign +1) or right (-1), robot frame."""
+    x_start = config.chassis_apothem_m - FLIPPER_ROOT_OVERLAP_M
+    x_end = config.chassis_apothem_m + config.flipper_length_m
+    centre = (
+        (x_start + x_end) / 2.0,
+        sign * (config.flipper_gap_m / 2.0 + FLIPPER_THICKNESS_M / 2.0),
+        (FLIPPER_BOTTOM_M + FLIPPER_TOP_M) / 2.0,
+    )
+    half = ((x_end - x_start) / 2.0, FLIPPER_THICKNESS_M / 2.0,
+            (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0)
+    return centre, half
+
+
+def kicker_centre(config: RobotConfig) -> Point3:
+    """Kicker plate, retracted: its front flush with the front face, at the ball's centre height."""
+    return (config.chassis_apothem_m - KICKER_THICKNESS_M / 2.0, 0.0, config.ball_radius_m)
+
+
+def wheel_centre(config: RobotConfig, gamma: float) -> Point3:
+    L = config.wheel_distance_m
+    return (L * math.cos(gamma), L * math.sin(gamma), config.wheel_radius_m)
+
+
+def off_axis_parts(config: RobotConfig) -> list[tuple[float, Point]]:
+    """Mass (kg) and (x, y) of the parts around the chassis: flippers, kicker, wheels."""
+    flippers = [(FLIPPER_MASS_KG, flipper_box(config, sign)[0][:2]) for sign in (1.0, -1.0)]
+    wheels = [(config.wheel_mass_kg, wheel_centre(config, g)[:2]) for g in config.wheel_angles_rad]
+    return flippers + [(KICKER_MASS_KG, kicker_centre(config)[:2])] + wheels
+
+
+def ballast_position(config: RobotConfig) -> Point:
+    """Where the ballast goes so the whole robot's centre of mass is on its vertical axis."""
+    parts = off_axis_parts(config)
+    return (-sum(m * p[0] for m, p in parts) / BALLAST_MASS_KG,
+            -sum(m * p[1] for m, p in parts) / BALLAST_MASS_KG)
+
+
 def chassis_masses(config: RobotConfig) -> tuple[float, float]:
     """(base plate, upper body) masses so the whole robot weighs `mass_kg`."""
-    own = (
-        config.mass_kg
-        - config.n_wheels * config.wheel_mass_kg
-        - 2.0 * FLIPPER_MASS_KG
-        - KICKER_MASS_KG
-    )
+    own = config.mass_kg - BALLAST_MASS_KG - sum(m for m, _ in off_axis_parts(config))
     if own <= 0.0:
         raise ValueError(f"{config.name}: mass_kg is too small for its wheels, flippers, kicker")
     return BASE_PLATE_MASS_FRACTION * own, (1.0 - BASE_PLATE_MASS_FRACTION) * own
@@ -263,7 +311,7 @@ def chassis_masses(config: RobotConfig) -> tuple[float, float]:
 def build_mjcf(
     field: FieldConfig,
     ball: BallConfig,
-    robots: Sequence[RobotModel],
+    robots: Sequence[RobotEntry],
     ball_start: BallStart | None,
     obstacles: Sequence[ObstacleSpec],
     timing: TimingConfig,
@@ -390,7 +438,7 @@ def _add_ball(worldbody: ET.Element, ball: BallConfig, start: BallStart) -> None
                          pos=_vec(*start.position, ball.radius_m))
     ET.SubElement(body, "freejoint", name=BALL_JOINT)
     ET.SubElement(
-        body, "geom", name="ball/sphere", type="sphere", size=_vec(ball.radius_m),
+        body, "geom", name=BALL_GEOM, type="sphere", size=_vec(ball.radius_m),
         mass=_num(ball.mass_kg), rgba=_vec(*BALL_RGBA), condim=str(BALL_CONDIM),
         priority=str(BALL_PRIORITY),
         friction=_vec(BALL_SLIDING_FRICTION, BALL_TORSIONAL_FRICTION_M,
@@ -403,7 +451,7 @@ def _add_robot(
     asset: ET.Element,
     contact: ET.Element,
     actuator: ET.Element,
-    robot: RobotModel,
+    robot: RobotEntry,
 ) -> None:
     cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
     x, y, theta = robot.start.pose
@@ -427,6 +475,7 @@ def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotCon
     outline = hexagon(cfg.chassis_apothem_m)
     base_mass, upper_mass = chassis_masses(cfg)
     base_top = CHASSIS_CLEARANCE_M + BASE_PLATE_THICKNESS_M
+    base_half_height = BASE_PLATE_THICKNESS_M / 2.0
     for part, bottom, top, mass, rgba in (
         ("base", CHASSIS_CLEARANCE_M, base_top, base_mass, CHASSIS_RGBA),
         ("upper", base_top, cfg.chassis_height_m, upper_mass, UPPER_RGBA),
@@ -436,55 +485,47 @@ def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotCon
         ET.SubElement(asset, "mesh", name=mesh, vertex=_vec(*prism_vertices(outline, half)))
         _robot_geom(body, mesh, rgba, type="mesh", mesh=mesh, mass=_num(mass),
                     pos=_vec(0.0, 0.0, bottom + half))
+    ET.SubElement(body, "geom", name=prefix + "ballast", type="box", contype="0",
+                  conaffinity="0", group=str(HIDDEN_GROUP), mass=_num(BALLAST_MASS_KG),
+                  size=_vec(*(BALLAST_SIZE_M / 2.0,) * 3), rgba=_vec(*CHASSIS_RGBA),
+                  pos=_vec(*ballast_position(cfg), CHASSIS_CLEARANCE_M + base_half_height))
 
 
 def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
     """Two passive flippers; their inner faces are flipper_gap_m apart."""
-    x_start = cfg.chassis_apothem_m - FLIPPER_ROOT_OVERLAP_M
-    x_end = cfg.chassis_apothem_m + cfg.flipper_length_m
-    y = cfg.flipper_gap_m / 2.0 + FLIPPER_THICKNESS_M / 2.0
-    z = (FLIPPER_BOTTOM_M + FLIPPER_TOP_M) / 2.0
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        _robot_geom(
-            body, prefix + f"flipper_{side}", PART_RGBA, type="box", mass=_num(FLIPPER_MASS_KG),
-            pos=_vec((x_start + x_end) / 2.0, sign * y, z),
-            size=_vec((x_end - x_start) / 2.0, FLIPPER_THICKNESS_M / 2.0,
-                      (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0),
-        )
+        centre, half = flipper_box(cfg, sign)
+        _robot_geom(body, prefix + f"flipper_{side}", PART_RGBA, type="box",
+                    mass=_num(FLIPPER_MASS_KG), pos=_vec(*centre), size=_vec(*half))
 
 
-def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotModel) -> None:
+def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> None:
     """A plate flush with the front face, on a slide joint held retracted by a servo."""
     cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
     joint = kicker_joint(robot.team, robot.id)
-    kicker = ET.SubElement(
-        body, "body", name=prefix + "kicker",
-        pos=_vec(cfg.chassis_apothem_m - KICKER_THICKNESS_M / 2.0, 0.0, cfg.ball_radius_m),
-    )
+    kicker = ET.SubElement(body, "body", name=prefix + "kicker", pos=_vec(*kicker_centre(cfg)))
     ET.SubElement(kicker, "joint", name=joint, type="slide", axis=_vec(1.0, 0.0, 0.0),
-                  range=_vec(0.0, KICKER_STROKE_M), damping=_num(KICKER_DAMPING_N_S_M))
+                  range=_vec(0.0, KICKER_STROKE_M), damping=_num(KICKER_DAMPING_N_S_PER_M))
     _robot_geom(kicker, prefix + "kicker_plate", PART_RGBA, type="box", mass=_num(KICKER_MASS_KG),
                 size=_vec(KICKER_THICKNESS_M / 2.0, KICKER_WIDTH_M / 2.0, KICKER_HEIGHT_M / 2.0))
     ET.SubElement(actuator, "position", name=prefix + "kicker_hold", joint=joint,
-                  kp=_num(KICKER_HOLD_KP_N_M), ctrlrange=_vec(0.0, KICKER_STROKE_M))
+                  kp=_num(KICKER_HOLD_KP_N_PER_M), ctrlrange=_vec(0.0, KICKER_STROKE_M))
 
 
 def _add_wheel(
     body: ET.Element,
     contact: ET.Element,
     actuator: ET.Element,
-    robot: RobotModel,
+    robot: RobotEntry,
     i: int,
     gamma: float,
 ) -> None:
     """Wheel i: local x is the hinge axis, pointing from the wheel to the chassis centre."""
     cfg = robot.config
     r, w, m = cfg.wheel_radius_m, cfg.wheel_width_m, cfg.wheel_mass_kg
-    L = cfg.wheel_distance_m
     wheel = ET.SubElement(
         body, "body", name=robot_prefix(robot.team, robot.id) + f"wheel{i}",
-        pos=_vec(L * math.cos(gamma), L * math.sin(gamma), r),
-        axisangle=_vec(0.0, 0.0, 1.0, gamma + math.pi),
+        pos=_vec(*wheel_centre(cfg, gamma)), axisangle=_vec(0.0, 0.0, 1.0, gamma + math.pi),
     )
     # A disc: (1/2) m r^2 about the axle, (1/4) m r^2 + (1/12) m w^2 about a diameter.
     across = m * r * r / 4.0 + m * w * w / 12.0
@@ -492,11 +533,12 @@ def _add_wheel(
                   diaginertia=_vec(m * r * r / 2.0, across, across))
     joint = wheel_joint(robot.team, robot.id, i)
     ET.SubElement(wheel, "joint", name=joint, type="hinge", axis=_vec(1.0, 0.0, 0.0),
-                  armature=_num(WHEEL_ARMATURE_KG_M2), damping=_num(WHEEL_BEARING_DAMPING_NM_S))
+                  armature=_num(WHEEL_ARMATURE_KG_M2),
+                  damping=_num(WHEEL_BEARING_DAMPING_NM_S_PER_RAD))
     capsule = wheel_geom(robot.team, robot.id, i)
     ET.SubElement(wheel, "geom", name=capsule, type="capsule", size=_vec(r),
                   fromto=_axle(WHEEL_CONTACT_HALF_LENGTH_M), contype="0", conaffinity="0",
-                  group=str(COLLISION_GROUP), rgba=_vec(*WHEEL_RGBA))
+                  group=str(HIDDEN_GROUP), rgba=_vec(*WHEEL_RGBA))
     ET.SubElement(wheel, "geom", type="cylinder", fromto=_axle(w / 2.0), size=_vec(r),
                   contype="0", conaffinity="0", group=str(VISUAL_GROUP), rgba=_vec(*WHEEL_RGBA))
     ET.SubElement(
@@ -506,7 +548,7 @@ def _add_wheel(
     limit = cfg.max_wheel_speed_rad_s
     ET.SubElement(
         actuator, "velocity", name=wheel_actuator(robot.team, robot.id, i), joint=joint,
-        kv=_num(WHEEL_SERVO_KV_NM_S), ctrlrange=_vec(-limit, limit),
+        kv=_num(WHEEL_SERVO_KV_NM_S_PER_RAD), ctrlrange=_vec(-limit, limit),
         forcerange=_vec(-cfg.max_wheel_torque_nm, cfg.max_wheel_torque_nm),
     )
 

@@ -3,7 +3,7 @@
 - encoders: wheel joint angles (rad, unwrapped) -> angles quantised to 2 pi / counts_per_rev;
 - gyro: yaw rate (rad/s) -> yaw rate + N(0, sigma) + bias;
 - fix: pose (x, y, theta), world frame -> pose + N(0, sigma_xy) on x and y, N(0, sigma_theta)
-  on theta, theta wrapped to [-pi, pi);
+  on theta, theta wrapped to (-pi, pi];
 - camera: robot pose, ball and obstacle positions (world frame) -> what lies within range_m of
   the robot centre, each kept with detect_probability, with position noise
   sigma = sigma0 + per_m * distance on each axis, in the robot frame.
@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mermaid_lite.config import CameraNoise, EncoderNoise, FixNoise, GyroNoise
+from primitives.kinematics import B, wrap_angle
 
 TWO_PI = 2.0 * math.pi
 
@@ -34,16 +35,10 @@ class Detections:
     obstacle_radii: np.ndarray  # shape (k,)
 
 
-def wrap_angle(theta: float) -> float:
-    """theta mapped to [-pi, pi)."""
-    return (theta + math.pi) % TWO_PI - math.pi
-
-
 def to_robot_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     """World points (n, 2) as seen from a robot at pose (x, y, theta): B(theta)^T (p - p_r)."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
     d = np.asarray(points, dtype=np.float64).reshape(-1, 2) - pose[:2]
-    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+    return d @ B(pose[2])  # each row d^T B = (B^T d)^T
 
 
 def encoders(angles_rad: np.ndarray, noise: EncoderNoise) -> np.ndarray:

@@ -5,7 +5,8 @@ initial pose with its initial velocity; each `advance()` is one tick (`timing.ti
 whole number of physics substeps. Per substep: wheel set-points follow a linear ramp from the
 previous tick's set-points to the new ones (a motor profile, then held), moving obstacles are
 put at p0 + v t, the physics steps, and robot contact onsets are counted (every substep, so none
-is missed).
+is missed). `data` holds the state after the last step; its derived quantities (xpos, contacts)
+are those of the step's start, one substep older, which is all a renderer needs.
 
 Inputs: wheel speed set-points per robot (rad/s; clamped to +-max_wheel_speed_rad_s).
 Outputs: odometry, fixes, camera frames (simulated sensors, `world.sensors`) and ground truth.
@@ -25,9 +26,13 @@ import mujoco
 import numpy as np
 
 from mermaid_lite import messages
-from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
-from mermaid_lite.scenario import BallStart, ObstacleSpec, RobotStart
+from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, TimingConfig
+from mermaid_lite.scenario import BallStart, ObstacleSpec
+from primitives.kinematics import B, inverse_kinematics, wheel_jacobian
 from world import model, sensors
+from world.model import RobotEntry
+
+__all__ = ["RobotEntry", "Sensor", "World", "substeps_per_tick"]
 
 SUBSTEP_TOLERANCE = 1e-9  # relative: tick_s must be this close to n * physics_step_s
 NOT_COUNTED = -1  # collision entity of geoms whose contacts are not collisions
@@ -42,21 +47,10 @@ class Sensor(IntEnum):
 
 
 @dataclass(frozen=True)
-class RobotEntry:
-    """A robot of the world. `team` and `id` name it; `start.team`, `start.id` are not used."""
-
-    team: str
-    id: int
-    config: RobotConfig
-    start: RobotStart
-
-
-@dataclass(frozen=True)
 class _Robot:
     """Where a robot lives in mjModel / mjData."""
 
     entry: RobotEntry
-    body: int
     qpos: int  # free joint: x y z, then quaternion w x y z
     dof: int  # free joint: linear (world frame), then angular (body frame)
     wheel_qpos: np.ndarray
@@ -110,11 +104,7 @@ class World:
         self._ball_config = ball
         self._obstacles = tuple(obstacles)
         self._substeps = substeps_per_tick(timing)
-        xml = model.build_mjcf(
-            field, ball,
-            [model.RobotModel(r.team, r.id, r.config, r.start) for r in robots],
-            ball_start, obstacles, timing,
-        )
+        xml = model.build_mjcf(field, ball, robots, ball_start, obstacles, timing)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self._robots = self._locate_robots(robots)
@@ -123,9 +113,6 @@ class World:
         self._wheel_actuators = np.array(
             [self.model.actuator(model.wheel_actuator(r.entry.team, r.entry.id, i)).id
              for r in self._robots for i in range(r.entry.config.n_wheels)], dtype=np.int64)
-        self._wheel_limits = np.array(
-            [r.entry.config.max_wheel_speed_rad_s
-             for r in self._robots for _ in range(r.entry.config.n_wheels)])
         self._previous_setpoints = np.zeros(n_wheels)
         self._setpoints = np.zeros(n_wheels)
         self._ball_qpos, self._ball_dof = self._locate_ball(ball_start)
@@ -137,8 +124,10 @@ class World:
         self._touching: set[tuple[int, int]] = set()
         self._collisions = 0
         self.tick = 0
+        self._wheel_dofs = np.concatenate(
+            [r.wheel_dofs for r in self._robots] or [np.empty(0, np.int64)])
         self._set_initial_state(ball_start)
-        self._previous_wheel_speeds = self.data.qvel[self._all_wheel_dofs()].copy()
+        self._previous_wheel_speeds = self.data.qvel[self._wheel_dofs].copy()
         self._rng = {
             (i, s): np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i, int(s))))
             for i in range(len(self._robots)) for s in Sensor
@@ -155,13 +144,13 @@ class World:
                       for i in range(n)]
             located.append(_Robot(
                 entry=entry,
-                body=self.model.body(model.chassis_body(entry.team, entry.id)).id,
                 qpos=int(free.qposadr[0]),
                 dof=int(free.dofadr[0]),
                 wheel_qpos=np.array([int(j.qposadr[0]) for j in wheels]),
                 wheel_dofs=np.array([int(j.dofadr[0]) for j in wheels]),
                 wheels=slice(first, first + n),
-                wheel_jacobian=model.wheel_jacobian(entry.config),
+                wheel_jacobian=wheel_jacobian(entry.config.wheel_angles_rad,
+                                              entry.config.wheel_distance_m),
             ))
             first += n
         return located
@@ -186,14 +175,12 @@ class World:
 
     def _set_initial_state(self, ball_start: BallStart | None) -> None:
         d = self.data
-        for i, robot in enumerate(self._robots):
+        for robot in self._robots:
             vx, vy, omega = robot.entry.start.velocity
-            theta = robot.entry.start.pose[2]
-            c, s = math.cos(theta), math.sin(theta)
-            d.qvel[robot.dof:robot.dof + 3] = (c * vx - s * vy, s * vx + c * vy, 0.0)
-            d.qvel[robot.dof + 3:robot.dof + 6] = (0.0, 0.0, omega)
-            speeds = robot.wheel_jacobian @ np.array([vx, vy, omega])
-            speeds /= robot.entry.config.wheel_radius_m
+            d.qvel[robot.dof:robot.dof + 2] = B(robot.entry.start.pose[2]) @ (vx, vy)
+            d.qvel[robot.dof + 5] = omega  # body z = world z: the robot starts level
+            speeds = inverse_kinematics(robot.wheel_jacobian, robot.entry.config.wheel_radius_m,
+                                        np.array([vx, vy, omega]))
             d.qvel[robot.wheel_dofs] = speeds
             self.set_wheel_setpoints(robot.entry.team, robot.entry.id, speeds)
         self._previous_setpoints = self._setpoints.copy()
@@ -202,11 +189,7 @@ class World:
             d.qvel[self._ball_dof:self._ball_dof + 3] = (*ball_start.velocity, 0.0)
             d.qvel[self._ball_dof + 3:self._ball_dof + 6] = rolling_angular_velocity(
                 ball_start.velocity, self._ball_config.radius_m)
-        self._place_obstacles(0.0)
         mujoco.mj_forward(self.model, d)
-
-    def _all_wheel_dofs(self) -> np.ndarray:
-        return np.concatenate([r.wheel_dofs for r in self._robots] or [np.empty(0, np.int64)])
 
     # --- stepping -------------------------------------------------------------------------
 
@@ -227,19 +210,16 @@ class World:
     def advance(self) -> None:
         """One tick of physics."""
         m, d = self.model, self.data
-        wheel_dofs = self._all_wheel_dofs()
-        self._previous_wheel_speeds = d.qvel[wheel_dofs].copy()
+        self._previous_wheel_speeds = d.qvel[self._wheel_dofs].copy()
         step = self._setpoints - self._previous_setpoints
         first_substep = self.tick * self._substeps
         for k in range(1, self._substeps + 1):
             d.ctrl[self._wheel_actuators] = self._previous_setpoints + step * (k / self._substeps)
-            self._place_obstacles((first_substep + k - 1) * m.opt.timestep)
+            self._place_obstacles((first_substep + k - 1) * self._timing.physics_step_s)
             mujoco.mj_step(m, d)
             self._count_collisions()
         self._previous_setpoints = self._setpoints.copy()
         self.tick += 1
-        self._place_obstacles(self.t)
-        mujoco.mj_forward(m, d)
 
     def _place_obstacles(self, t: float) -> None:
         for k, mocap in self._mocap:
@@ -249,7 +229,7 @@ class World:
     def _count_collisions(self) -> None:
         """Count contact onsets between robots and anything but the floor and the ball."""
         d = self.data
-        entities = self._geom_entity[d.contact.geom[: d.ncon]].reshape(-1, 2)
+        entities = self._geom_entity[d.contact.geom]  # (ncon, 2)
         counted = (entities != NOT_COUNTED).all(axis=1) & (entities[:, 0] != entities[:, 1])
         touching = {(min(a, b), max(a, b)) for a, b in entities[counted].tolist()}
         self._collisions += len(touching - self._touching)
@@ -300,7 +280,8 @@ class World:
         for robot in self._robots:
             x, y, theta = self._pose(robot).tolist()
             vx, vy = d.qvel[robot.dof:robot.dof + 2].tolist()
-            omega = float((d.xmat[robot.body].reshape(3, 3) @ d.qvel[robot.dof + 3:robot.dof + 6])[2])
+            omega = _world_yaw_rate(d.qpos[robot.qpos + 3:robot.qpos + 7],
+                                    d.qvel[robot.dof + 3:robot.dof + 6])
             speeds = d.qvel[robot.wheel_dofs]
             previous = self._previous_wheel_speeds[robot.wheels]
             robots.append(messages.RobotTruth(
@@ -333,8 +314,8 @@ class World:
         return i, self._robots[i]
 
     def _pose(self, robot: _Robot) -> np.ndarray:
-        q = self.data.qpos
-        return np.array([q[robot.qpos], q[robot.qpos + 1], yaw_of(q[robot.qpos + 3:robot.qpos + 7])])
+        q = self.data.qpos[robot.qpos:robot.qpos + 7]
+        return np.array([q[0], q[1], yaw_of(q[3:7])])
 
     def _ball_position(self) -> np.ndarray | None:
         if self._ball_qpos < 0:
@@ -343,6 +324,13 @@ class World:
 
     def _obstacle_position(self, k: int) -> np.ndarray:
         return np.asarray(_moved(self._obstacles[k], self.t))
+
+
+def _world_yaw_rate(quat: np.ndarray, body_angular_velocity: np.ndarray) -> float:
+    """z component, in the world frame, of an angular velocity given in the body frame."""
+    world = np.zeros(3)
+    mujoco.mju_rotVecQuat(world, body_angular_velocity, quat)
+    return float(world[2])
 
 
 def _moved(spec: ObstacleSpec, t: float) -> tuple[float, float]:
