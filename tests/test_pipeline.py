@@ -47,8 +47,7 @@ def test_a_run_writes_a_recording_with_the_robot_and_plots(table1_run):
 def _entity_paths(rrd: Path) -> set[str]:
     from rerun.chunk import RrdReader
 
-    store = RrdReader(str(rrd)).stream().collect()
-    return {str(chunk.entity_path) for chunk in store.chunks()}
+    return {str(chunk.entity_path) for chunk in RrdReader(str(rrd)).stream().to_chunks()}
 
 
 def test_lockstep_is_deterministic(table1_run, tmp_path):
@@ -151,5 +150,13 @@ def test_no_process_survives_when_the_launcher_is_stopped(tmp_path, how):
             launcher.kill()
     if how == "SIGTERM":
         assert launcher.returncode == 130
-    gone, alive = psutil.wait_procs(children, timeout=30)
-    assert alive == [], [p.cmdline() for p in alive]
+    _, alive = psutil.wait_procs(children, timeout=30)
+    running = [p for p in alive if _running(p)]  # an unreaped zombie has exited
+    assert running == [], [p.cmdline() for p in running]
+
+
+def _running(process: psutil.Process) -> bool:
+    try:
+        return process.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
