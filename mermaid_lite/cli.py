@@ -18,7 +18,7 @@ import json
 import sys
 from pathlib import Path
 
-from mermaid_lite.config import ConfigError, RobotConfig, default_path, load
+from mermaid_lite.config import ConfigError, RobotConfig, load
 from mermaid_lite.transport import DEFAULT_ENDPOINT, ROBOT_NODES, RunAddress
 
 NODE_CLASSES = {
@@ -43,12 +43,20 @@ def _session_options(parser: argparse.ArgumentParser, *, connect: bool = True) -
                              "process of a run)")
 
 
+def _set_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides",
+                        help="change a scenario field before it is validated, TOML value, e.g. "
+                             "stabilize.law=continuous or tune.timing.navigation_jitter_s=0.013 "
+                             "(repeatable)")
+
+
 def _robot_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--team", default="blue", help="team name (default: %(default)s)")
     parser.add_argument("--id", type=int, default=1, dest="robot_id",
                         help="robot number within the team (default: %(default)s)")
     parser.add_argument("--robot-config", type=Path, default=None, metavar="FILE",
-                        help="robot TOML (default: the shipped configs/robot.toml, OmniSocRob)")
+                        help="robot TOML (default: the robot the world simulates)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,10 +90,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--viewer", action="store_true",
                      help="also open a live rerun viewer (needs a display; without one the "
                           "recording is still written)")
+    _set_option(run)
     run.add_argument("--cfg", action="append", default=[], metavar="KEY:VALUE",
                      help="Zenoh session override for every process (repeatable)")
     check = scenario_commands.add_parser("check", help="validate a scenario file and exit")
     check.add_argument("file", type=Path, help="scenario TOML file")
+    _set_option(check)
 
     world = commands.add_parser(
         "world", help="run the MuJoCo world of a scenario on its own",
@@ -100,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     world.add_argument("--expect", action="append", default=[], metavar="NODE",
                        help="also wait for this process before starting, e.g. 'recorder'")
+    _set_option(world)
     _session_options(world, connect=False)
 
     robot = commands.add_parser(
@@ -127,8 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _robot_config(path: Path | None) -> RobotConfig:
-    return load(path or default_path("robot.toml"), RobotConfig)
+def _robot_config(path: Path | None) -> RobotConfig | None:
+    return None if path is None else load(path, RobotConfig)
 
 
 def _summary(out_dir: Path) -> str:
@@ -165,7 +176,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 
     cfg = tuple(args.cfg) if hasattr(args, "cfg") else ()
     if args.command == "scenario":
-        setup = load_scenario(args.file)
+        setup = load_scenario(args.file, args.overrides)
         if args.action == "check":
             print(f"{args.file}: ok ({setup.scenario.task}, {setup.scenario.duration_s} s)")
             return 0
@@ -180,7 +191,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "world":
         from world.node import run_world
 
-        setup = load_scenario(args.config)
+        setup = load_scenario(args.config, args.overrides)
         return run_world(setup, RunAddress(args.run_id, args.listen),
                          clock=args.clock or setup.scenario.clock,
                          seed=setup.scenario.seed if args.seed is None else args.seed,

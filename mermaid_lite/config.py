@@ -11,9 +11,10 @@ Units are SI, angles in radians. Frames: *world* (field centre, x towards the ye
 from __future__ import annotations
 
 import math
+import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import msgspec
 
@@ -134,7 +135,8 @@ class NoiseConfig(_Config, kw_only=True):
 
 
 class TimingConfig(_Config, kw_only=True):
-    """Rates. Every period must be a whole multiple of `tick_s`, and `tick_s` of `physics_step_s`."""
+    """Rates. `tick_s` is a whole multiple of `physics_step_s`, and every fixed-rate period of
+    `tick_s`; navigation, a soft-rate loop, may have any period and a jitter."""
 
     physics_step_s: Positive = 0.002
     tick_s: Positive = 0.01  # world quantum: lockstep step, sensor and driver base rate
@@ -142,14 +144,15 @@ class TimingConfig(_Config, kw_only=True):
     fix_period_s: Positive = 0.04
     camera_period_s: Positive = 0.04
     navigation_period_s: Positive = 0.04  # soft rate; the measured T is handed to primitives
+    navigation_jitter_s: NonNegative = 0.0  # std of the period (thesis 7.1: 45 +- 13 ms)
     actuator_period_s: Positive = 0.01  # fixed rate of the actuator driver
     watchdog_periods: Annotated[int, msgspec.Meta(ge=1)] = 3  # navigation periods without a command
 
     def __post_init__(self) -> None:
         if not _is_multiple(self.tick_s, self.physics_step_s):
             raise ValueError("tick_s must be a whole multiple of physics_step_s")
-        for name in ("odometry_period_s", "fix_period_s", "camera_period_s",
-                     "navigation_period_s", "actuator_period_s"):
+        # Navigation runs at a soft rate: in lockstep it steps at the first tick it is due.
+        for name in ("odometry_period_s", "fix_period_s", "camera_period_s", "actuator_period_s"):
             if not _is_multiple(getattr(self, name), self.tick_s):
                 raise ValueError(f"{name} must be a whole multiple of tick_s")
 
@@ -170,23 +173,28 @@ def _is_multiple(period: float, base: float) -> bool:
 C = TypeVar("C", bound=msgspec.Struct)
 
 
-def load(path: str | Path, kind: type[C]) -> C:
-    """Read a TOML file into `kind`, or raise ConfigError naming the file and the field."""
+def read_table(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file, or raise ConfigError naming it."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        return tomllib.loads(path.read_text())
     except OSError as err:
         raise ConfigError(f"{path}: cannot read: {err.strerror}") from None
-    return decode(data, kind, str(path))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{path}: not valid TOML: {err}") from None
 
 
-def decode(data: bytes, kind: type[C], source: str) -> C:
+def convert(table: dict[str, Any], kind: type[C], source: str) -> C:
+    """Validate a TOML table as `kind`, or raise ConfigError naming the source and the field."""
     try:
-        return msgspec.toml.decode(data, type=kind)
+        return msgspec.convert(table, type=kind)
     except msgspec.ValidationError as err:
         raise ConfigError(f"{source}: {describe_validation_error(err)}") from None
-    except msgspec.DecodeError as err:
-        raise ConfigError(f"{source}: not valid TOML: {err}") from None
+
+
+def load(path: str | Path, kind: type[C]) -> C:
+    """Read a TOML file into `kind`, or raise ConfigError naming the file and the field."""
+    return convert(read_table(path), kind, str(path))
 
 
 def describe_validation_error(err: msgspec.ValidationError) -> str:

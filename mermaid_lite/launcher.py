@@ -97,9 +97,10 @@ class Supervisor:
 
 def robot_args(team: str, robot_id: int, address: RunAddress, robot_config: Path | None,
                cfg: tuple[str, ...]) -> list[tuple[str, list[str]]]:
-    """Command lines of one robot's four processes."""
+    """Command lines of one robot's four processes (default robot: the world's model)."""
     common = ["--team", team, "--id", str(robot_id), "--connect", address.endpoint,
-              "--run-id", address.run_id, *(["--robot-config", str(robot_config)] if robot_config else []),
+              "--run-id", address.run_id,
+              *(["--robot-config", str(robot_config)] if robot_config else []),
               *[f"--cfg={item}" for item in cfg]]
     return [(f"{team}/{robot_id}/{node}", ["node", node, *common]) for node in ROBOT_NODES]
 
@@ -116,21 +117,20 @@ def run_scenario(setup: Setup, out_dir: Path, *, clock: str, seed: int, viewer: 
     address = RunAddress(new_run_id(setup.scenario.name), free_endpoint())
     (out_dir / "run.json").write_text(json.dumps(
         {"run_id": address.run_id, "endpoint": address.endpoint, "scenario": setup.source,
-         "clock": clock, "seed": seed}, indent=2) + "\n")
+         "overrides": list(setup.overrides), "clock": clock, "seed": seed}, indent=2) + "\n")
     supervisor = Supervisor(out_dir / "logs")
     extra = [f"--cfg={item}" for item in cfg]
     try:
         world = supervisor.start("world", [
             "world", setup.source, "--listen", address.endpoint, "--run-id", address.run_id,
-            "--clock", clock, "--seed", str(seed), "--expect", "recorder", *extra])
+            "--clock", clock, "--seed", str(seed), "--expect", "recorder", *extra,
+            *[f"--set={item}" for item in setup.overrides]])
         recorder = supervisor.start("recorder", [
             "record", "--out", str(out_dir), "--connect", address.endpoint,
             "--run-id", address.run_id, *(["--viewer"] if viewer else []), *extra])
         robot = setup.scenario.robot
-        robot_config = Path(setup.source).parent / setup.scenario.configs.robot \
-            if setup.scenario.configs.robot else None
         robots = [supervisor.start(name, args)
-                  for name, args in robot_args(robot.team, robot.id, address, robot_config, cfg)]
+                  for name, args in robot_args(robot.team, robot.id, address, None, cfg)]
         ok = supervisor.wait([world, recorder, *robots])
     finally:
         supervisor.stop_all()

@@ -2,7 +2,8 @@
 
 A `RobotNode` declares its inputs (keys relative to its robot), the robot processes it waits
 for in lockstep (`upstream`), and when it runs: on the arrival of a `trigger` input, or every
-`period_s`. `run_robot_node` is the thin shell around it:
+`period_s` (possibly varied per cycle by `next_period_s`). `run_robot_node` is the thin shell
+around it:
 
 - lockstep: on `clock` tick k, once every upstream process has acknowledged k (their outputs
   of k, published before the ack, have then arrived: Zenoh keeps order per link), the node
@@ -49,8 +50,12 @@ class RobotNode(abc.ABC):
 
     @property
     def period_s(self) -> float:
-        """Period of a periodic node (ignored when it has a trigger)."""
+        """Nominal period of a periodic node (ignored when it has a trigger)."""
         return self.info.timing.tick_s
+
+    def next_period_s(self) -> float:
+        """Time until the next step after this one (a node may vary it, e.g. to add jitter)."""
+        return self.period_s
 
     @abc.abstractmethod
     def on_input(self, name: str, message: Any) -> None:
@@ -95,9 +100,9 @@ class _Shell:
         node, process = self.node, self.process
         ack_key = process.keys.robot(node.team, node.robot_id, f"ack/{node.name}")
         acked = {name: -1 for name in node.upstream}
-        period = node.info.timing.ticks(node.period_s)
+        tick_s = node.info.timing.tick_s
         clock: Clock | None = None
-        next_due = 0
+        next_due = 0.0  # simulated time; a node is due at the first tick at or after it
         while not process.should_stop():
             received = process.poll(1.0)
             if received is None:
@@ -113,11 +118,11 @@ class _Shell:
                 self.take(received.key, message)
             if clock is None or any(acked[name] < clock.tick for name in node.upstream):
                 continue
-            due = self._triggered if node.trigger else clock.tick >= next_due
+            due = self._triggered if node.trigger else clock.t >= next_due - 1e-9
             if due:
                 self.publish(node.step(clock.t, clock.tick))
                 self._triggered = False
-                next_due = clock.tick + period
+                next_due = max(next_due + node.next_period_s(), clock.t + 0.5 * tick_s)
             process.publish(ack_key, Ack(tick=clock.tick, node=node.name))
             clock = None
 
@@ -138,7 +143,7 @@ class _Shell:
                 self._triggered = False
                 self.publish(node.step(now - start, self._latest_tick))
             elif not node.trigger and now >= next_due:
-                next_due = max(next_due + node.period_s, now)
+                next_due = max(next_due + node.next_period_s(), now)
                 self.publish(node.step(now - start, self._latest_tick))
 
 
@@ -147,10 +152,13 @@ def run_robot_node(
     team: str,
     robot_id: int,
     address: RunAddress,
-    robot: RobotConfig,
+    robot: RobotConfig | None = None,
     cfg: tuple[str, ...] = (),
 ) -> int:
-    """Run one robot process until the run ends or it is stopped. Returns the exit code."""
+    """Run one robot process until the run ends or it is stopped. Returns the exit code.
+
+    `robot` is the robot's own configuration; by default the one the world simulates.
+    """
     node_id = robot_node_id(team, robot_id, kind.name)
     with Process(node_id, address, cfg=cfg) as process:
         info = process.query(process.keys.info, RunInfo, INFO_TIMEOUT_S)
@@ -159,7 +167,7 @@ def run_robot_node(
                 return 0
             log(node_id, f"no answer from the world on {process.keys.info} within {INFO_TIMEOUT_S:.0f} s")
             return 1
-        node = kind(team, robot_id, info, robot)
+        node = kind(team, robot_id, info, robot or info.robot)
         shell = _Shell(node, process)
         keys = process.keys
         for name, message_type in node.inputs.items():

@@ -8,8 +8,10 @@ file and the field (the CLI exits 2 on it). The format is documented in docs/sce
 from __future__ import annotations
 
 import math
+import tomllib
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import msgspec
 
@@ -21,9 +23,9 @@ from mermaid_lite.config import (
     Positive,
     RobotConfig,
     TimingConfig,
-    decode,
+    convert,
     default_path,
-    load,
+    read_table,
 )
 
 Vec2 = tuple[float, float]
@@ -69,6 +71,11 @@ class StabilizeParams(_Section, kw_only=True):
     position_pole_rad_s: Annotated[float, msgspec.Meta(lt=0.0)] = -1.4
     orientation_pole_z: Annotated[float, msgspec.Meta(ge=0.0, lt=1.0)] = 0.89
     priority: Literal["none", "linear", "angular"] = "none"
+    # "thesis": the laws as printed; "shaped": bounded by what the wheel limits let the robot
+    # follow (primitives/shaping.py), which removes the overshoot the limits cause.
+    profile: Literal["thesis", "shaped"] = "thesis"
+    # Shares of r * alpha_MAX for linear braking, angular braking and turning while moving.
+    budget_shares: tuple[float, float, float] = (0.4, 0.3, 0.3)
     settle_band: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] = 0.05  # Table 2: 5 %
 
 
@@ -113,33 +120,69 @@ class Setup(msgspec.Struct, frozen=True, kw_only=True):
     timing: TimingConfig
     ball: BallConfig
     source: str
+    overrides: tuple[str, ...] = ()  # the --set items it was loaded with
 
 
-def load_scenario(path: str | Path) -> Setup:
-    """Load and validate a scenario and its configuration files; ConfigError on any problem."""
+CONFIG_KINDS: dict[str, tuple[str, type]] = {
+    "robot": ("robot.toml", RobotConfig),
+    "field": ("field.toml", FieldConfig),
+    "noise": ("noise.toml", NoiseConfig),
+    "timing": ("timing.toml", TimingConfig),
+    "ball": ("ball.toml", BallConfig),
+}
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Setup:
+    """Load and validate a scenario and its configuration files; ConfigError on any problem.
+
+    `overrides` are 'dotted.key=VALUE' strings (VALUE in TOML syntax; a bare word is a
+    string) applied to the scenario before validation, e.g. 'stabilize.law=continuous' or
+    'tune.timing.navigation_jitter_s=0.013'. A `[tune.<config>]` table (robot, field, noise,
+    timing, ball) changes fields of that configuration file.
+    """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read: {err.strerror}") from None
-    scenario = decode(data, Scenario, str(path))
+    table = read_table(path)
+    for item in overrides:
+        _apply_override(table, item, path)
+    tune = table.pop("tune", {})
+    if not isinstance(tune, dict) or set(tune) - CONFIG_KINDS.keys():
+        raise ConfigError(f"{path}: field tune: tables allowed: {', '.join(CONFIG_KINDS)}")
+    scenario = convert(table, Scenario, str(path))
     files = scenario.configs
-
-    def config(name: str | None, default: str, kind: type):
-        chosen = path.parent / name if name else default_path(default)
-        return load(chosen, kind)
-
-    setup = Setup(
-        scenario=scenario,
-        robot=config(files.robot, "robot.toml", RobotConfig),
-        field=config(files.field, "field.toml", FieldConfig),
-        noise=config(files.noise, "noise.toml", NoiseConfig),
-        timing=config(files.timing, "timing.toml", TimingConfig),
-        ball=config(files.ball, "ball.toml", BallConfig),
-        source=str(path),
-    )
+    configs = {}
+    for name, (default, kind) in CONFIG_KINDS.items():
+        chosen = getattr(files, name)
+        source = path.parent / chosen if chosen else default_path(default)
+        base = _merged(read_table(source), tune.get(name, {}))
+        configs[name] = convert(base, kind, f"{source} (tuned by {path})" if name in tune
+                                else str(source))
+    setup = Setup(scenario=scenario, source=str(path), overrides=tuple(overrides), **configs)
     _check_inside_field(setup, path)
     return setup
+
+
+def _merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in changes.items():
+        out[key] = _merged(out.get(key, {}), value) if isinstance(value, dict) else value
+    return out
+
+
+def _apply_override(table: dict[str, Any], item: str, path: Path) -> None:
+    key, sep, text = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. stabilize.law=continuous")
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text  # a bare word: a string
+    *parents, leaf = key.strip().split(".")
+    node = table
+    for part in parents:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"{path}: --set {item!r}: {part} is not a table")
+    node[leaf] = value
 
 
 def _check_inside_field(setup: Setup, path: Path) -> None:

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import RosterEntry
 from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction, Status
 from mermaid_lite.navigation.behaviours import Behaviour, Idle, Stabilize, behaviour_for
@@ -72,7 +73,7 @@ def test_the_measured_period_is_handed_to_the_action():
 @pytest.mark.parametrize("law", ["discrete", "continuous"])
 @pytest.mark.parametrize("start", [(-2.0, 1.5, 3.14159), (1.0, -1.0, -2.0), (0.3, 0.2, 0.0)])
 def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, start):
-    action = GoToPosture(np.zeros(3), StabilizeParams(law=law))
+    action = GoToPosture(np.zeros(3), StabilizeParams(law=law), RobotConfig())
     runtime = Runtime(Stabilize(action), 0.04)
     pose, t, period = np.array(start), 0.0, 0.04
     for _ in range(400):
@@ -87,8 +88,9 @@ def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, st
 
 
 def test_roster_entries_pick_their_behaviour():
-    assert isinstance(behaviour_for(None), Idle)
-    assert isinstance(behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0))),
+    assert isinstance(behaviour_for(None, RobotConfig()), Idle)
+    assert isinstance(behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)),
+                                    RobotConfig()),
                       Stabilize)
-    assert isinstance(behaviour_for(RosterEntry(team="blue", id=2, task="idle")), Idle)
+    assert isinstance(behaviour_for(RosterEntry(team="blue", id=2, task="idle"), RobotConfig()), Idle)
     assert isinstance(Idle().update(beliefs(0, (0, 0, 0))), PrimitiveAction)

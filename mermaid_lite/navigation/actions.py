@@ -15,10 +15,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import CommandKind, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import StabilizeParams
 from primitives.kinematics import wrap_angle
+from primitives.shaping import motion_budget, shape_velocity
 from primitives.orientation import OrientationReference, VelocityOrientationParams, orientation_velocity
 from primitives.stabilization import (StabilizationParams, continuous_stabilization,
                                       discrete_stabilization)
@@ -85,6 +87,7 @@ class GoToPosture(PrimitiveAction):
         self,
         goal: np.ndarray,
         params: StabilizeParams,
+        robot: RobotConfig,
         *,
         position_tolerance_m: float = 0.05,
         angle_tolerance_rad: float = 0.05,
@@ -96,6 +99,8 @@ class GoToPosture(PrimitiveAction):
         self.position_params = StabilizationParams((pole, pole))
         self.orientation_params = VelocityOrientationParams(params.orientation_pole_z)
         self.reference = OrientationReference(float(self.goal[2]))
+        self.budget = motion_budget(robot.wheel_radius_m, robot.wheel_distance_m,
+                                    robot.max_wheel_accel_rad_s2, params.budget_shares)
         self.position_tolerance_m = position_tolerance_m
         self.angle_tolerance_rad = angle_tolerance_rad
         self.hold_s = hold_s
@@ -111,10 +116,13 @@ class GoToPosture(PrimitiveAction):
             v = discrete_stabilization(p, p_g, theta, omega, period_s, self.position_params)
         else:
             v = continuous_stabilization(p, p_g, theta, self.position_params)
+        if self.params.profile == "shaped":
+            v, omega = shape_velocity(v, omega, float(np.linalg.norm(p - p_g)),
+                                      wrap_angle(self.goal[2] - theta), self.budget, period_s)
         self._track_hold(beliefs)
         return ChassisCommand(
             "velocity", np.array([v[0], v[1], omega]), self.params.priority,
-            primitive=f"stabilize_{self.params.law}+orientation_velocity",
+            primitive=f"stabilize_{self.params.law}+orientation_velocity+{self.params.profile}",
         )
 
     def _track_hold(self, beliefs: Beliefs) -> None:

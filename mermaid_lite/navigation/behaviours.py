@@ -12,6 +12,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import RosterEntry
 from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction
 from mermaid_lite.navigation.beliefs import Beliefs
@@ -49,8 +50,8 @@ class Stabilize(Behaviour):
         return self._action
 
 
-def behaviour_for(entry: RosterEntry | None) -> Behaviour:
+def behaviour_for(entry: RosterEntry | None, robot: RobotConfig) -> Behaviour:
     """The behaviour that runs a roster entry's task (Idle for robots without one)."""
     if entry is not None and entry.task == "stabilize" and entry.goal is not None:
-        return Stabilize(GoToPosture(np.asarray(entry.goal, dtype=float), entry.stabilize))
+        return Stabilize(GoToPosture(np.asarray(entry.goal, dtype=float), entry.stabilize, robot))
     return Idle()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import numpy as np
@@ -22,9 +23,12 @@ class NavigationNode(RobotNode):
         entry = next(
             (e for e in self.info.robots if e.team == self.team and e.id == self.robot_id), None
         )
-        self.runtime = Runtime(behaviour_for(entry), self.info.timing.navigation_period_s)
+        self.runtime = Runtime(behaviour_for(entry, self.robot), self.info.timing.navigation_period_s)
         self._pose: Pose | None = None
         self._percept: Percept | None = None
+        # Seeded, so that a jittered lockstep run stays deterministic.
+        self._rng = np.random.default_rng([self.info.seed, zlib.crc32(self.team.encode()),
+                                           self.robot_id])
 
     @property
     def inputs(self) -> dict[str, type]:
@@ -33,6 +37,14 @@ class NavigationNode(RobotNode):
     @property
     def period_s(self) -> float:
         return self.info.timing.navigation_period_s
+
+    def next_period_s(self) -> float:
+        """The soft rate's period, with the configured jitter (never below one world tick)."""
+        timing = self.info.timing
+        if timing.navigation_jitter_s == 0.0:
+            return timing.navigation_period_s
+        drawn = self._rng.normal(timing.navigation_period_s, timing.navigation_jitter_s)
+        return max(timing.tick_s, float(drawn))
 
     def on_input(self, name: str, message: Any) -> None:
         if name == "pose":
