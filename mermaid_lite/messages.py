@@ -16,7 +16,7 @@ from typing import Annotated, Literal, TypeVar
 import msgspec
 
 from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
-from mermaid_lite.scenario import StabilizeParams
+from mermaid_lite.scenario import StabilizeParams, TrackParams
 
 SCHEMA_VERSION = 1
 
@@ -192,6 +192,7 @@ class BodyTruth(msgspec.Struct, frozen=True, kw_only=True):
     position: Vec2
     velocity: Vec2
     radius: F
+    name: str = ""  # "ball", "obstacle_<k>" in scenario order, or "target"
 
 
 class Truth(Message, frozen=True, kw_only=True):
@@ -235,7 +236,9 @@ class RosterEntry(msgspec.Struct, frozen=True, kw_only=True):
     id: int
     task: str  # a scenario task ("stabilize", ...) or "idle"
     goal: Vec3 | None = None  # world frame
+    target_start: Vec2 | None = None  # where the object to track starts (a hint, world frame)
     stabilize: StabilizeParams = StabilizeParams()
+    track: TrackParams = TrackParams()
 
 
 class RunInfo(Message, frozen=True, kw_only=True):

@@ -73,6 +73,7 @@ class RunMetrics:
     info: RunInfo
     times: list[float] = field(default_factory=list)
     poses: list[tuple[float, float, float]] = field(default_factory=list)
+    targets: list[tuple[float, float, float, float]] = field(default_factory=list)  # p, v
     periods: list[float] = field(default_factory=list)
     wheel_speed_max: float = 0.0
     wheel_accel_max: float = 0.0
@@ -91,6 +92,9 @@ class RunMetrics:
             if (robot.team, robot.id) == (team, rid):
                 self.times.append(message.t)
                 self.poses.append(robot.pose)
+        target = next((o for o in message.obstacles if o.name == "target"), None)
+        if target is not None:
+            self.targets.append((*target.position, *target.velocity))
         self.collisions = message.collisions
 
     def command(self, team: str, robot_id: int, message: Command) -> None:
@@ -115,6 +119,8 @@ class RunMetrics:
         }
         if self.info.task == "stabilize":
             out |= self._stabilize()
+        elif self.info.task == "track":
+            out |= self._track()
         return _round(out)
 
     def _stabilize(self) -> dict[str, Any]:
@@ -134,3 +140,46 @@ class RunMetrics:
             "overshoot": {axis: overshoot(error[:, i]) for i, axis in enumerate(AXES)},
             "final_error": {axis: float(error[-1, i]) for i, axis in enumerate(AXES)},
         }
+
+    def _track(self) -> dict[str, Any]:
+        """Tracking error to the true reference point and relative angle, after convergence."""
+        params = self.info.robots[0].track
+        if not self.times or len(self.targets) != len(self.times):
+            return {}
+        t = np.array(self.times)
+        pose, target = np.array(self.poses), np.array(self.targets)
+        reference = tracking_reference(pose[:, :2], target[:, :2], target[:, 2:], params.distance_m)
+        error = np.linalg.norm(pose[:, :2] - reference, axis=1)
+        to_target = target[:, :2] - pose[:, :2]
+        relative_angle = np.array([wrap_angle(a) for a in
+                                   np.arctan2(to_target[:, 1], to_target[:, 0]) - pose[:, 2]])
+        distance_error = np.linalg.norm(to_target, axis=1) - params.distance_m
+        outside = np.flatnonzero(error > params.converge_band_m)
+        start = 0 if outside.size == 0 else outside[-1] + 1
+        if start >= len(t):
+            return {"success": False, "time_s": None, "converged_s": None}
+        after = slice(start, None)
+        return {
+            "success": True,
+            "time_s": float(t[start]),
+            "converged_s": float(t[start]),
+            "tracking_error_m": _stats(error[after]),
+            "relative_angle_rad": _stats(np.abs(relative_angle[after])),
+            "distance_error_m": _stats(np.abs(distance_error[after])),
+        }
+
+
+def tracking_reference(p: np.ndarray, p_o: np.ndarray, v_o: np.ndarray, distance: float,
+                       slow: float = 0.2) -> np.ndarray:
+    """The point `distance` behind each object position along its velocity (on the robot's side
+    when it is slow): the track task's reference, as TrackObject defines it."""
+    speed = np.linalg.norm(v_o, axis=1, keepdims=True)
+    away = p - p_o
+    back = np.where(speed >= slow, -v_o / np.maximum(speed, 1e-9),
+                    away / np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9))
+    return p_o + distance * back
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    return {"mean": float(values.mean()), "rms": float(np.sqrt((values ** 2).mean())),
+            "max": float(values.max())}

@@ -33,7 +33,7 @@ Vec3 = tuple[float, float, float]
 TeamName = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
 RobotId = Annotated[int, msgspec.Meta(ge=1, le=99)]
 Clock = Literal["lockstep", "realtime"]
-Task = Literal["stabilize"]
+Task = Literal["stabilize", "track"]
 
 
 class _Section(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -57,11 +57,14 @@ class BallStart(_Section, kw_only=True):
 
 
 class ObstacleSpec(_Section, kw_only=True):
-    """A rigid cylinder; static unless `velocity` is non-zero (then it keeps that velocity)."""
+    """A rigid cylinder; static unless it has a velocity or an acceleration, which it keeps
+    (a kinematic body: p(t) = p0 + v t + a t^2 / 2, world frame)."""
 
     position: Vec2
     velocity: Vec2 = (0.0, 0.0)
+    acceleration: Vec2 = (0.0, 0.0)
     radius: Positive = 0.25
+    name: str = ""  # a label (viewer, metrics); the track task's `[target]` is "target"
 
 
 class StabilizeParams(_Section, kw_only=True):
@@ -77,6 +80,20 @@ class StabilizeParams(_Section, kw_only=True):
     # Shares of r * alpha_MAX for linear braking, angular braking and turning while moving.
     budget_shares: tuple[float, float, float] = (0.4, 0.3, 0.3)
     settle_band: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] = 0.05  # Table 2: 5 %
+
+
+class TrackParams(_Section, kw_only=True):
+    """Posture tracking (3.2, 3.3.2): keep `distance_m` behind a moving object, facing it.
+
+    Section 7.3 / Table 3: lambda1 = lambda2 = 1 rad/s, 1 m from the object.
+    """
+
+    law: Literal["continuous", "discrete"] = "continuous"  # (3.16) or (3.20)
+    lambda_rad_s: tuple[Annotated[float, msgspec.Meta(gt=0.0)],
+                        Annotated[float, msgspec.Meta(gt=0.0)]] = (1.0, 1.0)
+    distance_m: Positive = 1.0
+    priority: Literal["none", "linear", "angular"] = "none"
+    converge_band_m: Positive = 0.10  # tracking error below which the robot counts as on track
 
 
 class ConfigFiles(_Section, kw_only=True):
@@ -99,12 +116,16 @@ class Scenario(_Section, kw_only=True):
     goal: Goal | None = None
     ball: BallStart | None = None
     obstacles: list[ObstacleSpec] = []
+    target: ObstacleSpec | None = None  # the object the track task follows
     stabilize: StabilizeParams = StabilizeParams()
+    track: TrackParams = TrackParams()
     configs: ConfigFiles = ConfigFiles()
 
     def __post_init__(self) -> None:
         if self.task == "stabilize" and self.goal is None:
             raise ValueError("task 'stabilize' needs a [goal] with a pose")
+        if self.task == "track" and self.target is None:
+            raise ValueError("task 'track' needs a [target] (position, velocity, acceleration)")
         for value in (*self.robot.pose, *self.robot.velocity):
             if not math.isfinite(value):
                 raise ValueError("robot pose and velocity must be finite")
@@ -112,6 +133,13 @@ class Scenario(_Section, kw_only=True):
 
 class Setup(msgspec.Struct, frozen=True, kw_only=True):
     """A scenario with every configuration file it refers to loaded."""
+
+    @property
+    def bodies(self) -> list[ObstacleSpec]:
+        """Every obstacle the world holds: the scenario's, then the track target."""
+        target = self.scenario.target
+        named = [msgspec.structs.replace(target, name="target")] if target else []
+        return [*self.scenario.obstacles, *named]
 
     scenario: Scenario
     robot: RobotConfig
@@ -195,6 +223,8 @@ def _check_inside_field(setup: Setup, path: Path) -> None:
         points["ball.position"] = setup.scenario.ball.position
     for i, obstacle in enumerate(setup.scenario.obstacles):
         points[f"obstacles[{i}].position"] = obstacle.position
+    if setup.scenario.target is not None:
+        points["target.position"] = setup.scenario.target.position
     for field, (x, y) in points.items():
         if abs(x) > half_x or abs(y) > half_y:
             raise ConfigError(

@@ -5,8 +5,8 @@ import pytest
 
 from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import RosterEntry
-from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction, Status
-from mermaid_lite.navigation.behaviours import Behaviour, Idle, Stabilize, behaviour_for
+from mermaid_lite.navigation.actions import GoToPosture, Hold, Status, TrackObject
+from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
 from mermaid_lite.scenario import StabilizeParams
@@ -74,7 +74,7 @@ def test_the_measured_period_is_handed_to_the_action():
 @pytest.mark.parametrize("start", [(-2.0, 1.5, 3.14159), (1.0, -1.0, -2.0), (0.3, 0.2, 0.0)])
 def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, start):
     action = GoToPosture(np.zeros(3), StabilizeParams(law=law), RobotConfig())
-    runtime = Runtime(Stabilize(action), 0.04)
+    runtime = Runtime(SingleAction("stabilize", action), 0.04)
     pose, t, period = np.array(start), 0.0, 0.04
     for _ in range(400):
         decision = runtime.step(beliefs(t, pose), t)
@@ -88,9 +88,11 @@ def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, st
 
 
 def test_roster_entries_pick_their_behaviour():
-    assert isinstance(behaviour_for(None, RobotConfig()), Idle)
-    assert isinstance(behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)),
-                                    RobotConfig()),
-                      Stabilize)
-    assert isinstance(behaviour_for(RosterEntry(team="blue", id=2, task="idle"), RobotConfig()), Idle)
-    assert isinstance(Idle().update(beliefs(0, (0, 0, 0))), PrimitiveAction)
+    robot, b = RobotConfig(), beliefs(0, (0, 0, 0))
+    idle = behaviour_for(None, robot)
+    assert idle.name == "idle" and isinstance(idle.update(b), Hold)
+    stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)), robot)
+    assert stabilize.name == "stabilize" and isinstance(stabilize.update(b), GoToPosture)
+    track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot)
+    assert track.name == "track" and isinstance(track.update(b), TrackObject)
+    assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot).name == "idle"

@@ -423,10 +423,13 @@ def _add_walls(worldbody: ET.Element, hx: float, hy: float, height_m: float) -> 
                    pos=_vec(*pos, height_m / 2.0), size=_vec(*size, height_m / 2.0))
 
 
+def is_moving(spec: ObstacleSpec) -> bool:
+    return spec.velocity != (0.0, 0.0) or spec.acceleration != (0.0, 0.0)
+
+
 def _add_obstacle(worldbody: ET.Element, k: int, spec: ObstacleSpec) -> None:
     """A rigid cylinder: fixed, or a mocap body when it moves (its pose is set each substep)."""
-    moving = spec.velocity != (0.0, 0.0)
-    attrs = {"mocap": "true"} if moving else {}
+    attrs = {"mocap": "true"} if is_moving(spec) else {}
     body = ET.SubElement(worldbody, "body", name=obstacle_body(k),
                          pos=_vec(*spec.position, OBSTACLE_HEIGHT_M / 2.0), **attrs)
     _hard_geom(body, f"{obstacle_body(k)}/cylinder", OBSTACLE_RGBA, type="cylinder",

@@ -29,7 +29,9 @@ def run_info(setup: Setup, run_id: str, clock: str, seed: int) -> RunInfo:
     scenario = setup.scenario
     task_robot = RosterEntry(
         team=scenario.robot.team, id=scenario.robot.id, task=scenario.task,
-        goal=scenario.goal.pose if scenario.goal else None, stabilize=scenario.stabilize,
+        goal=scenario.goal.pose if scenario.goal else None,
+        target_start=scenario.target.position if scenario.target else None,
+        stabilize=scenario.stabilize, track=scenario.track,
     )
     return RunInfo(
         run_id=run_id, scenario=scenario.name, task=scenario.task, clock=clock, seed=seed,
@@ -44,7 +46,7 @@ def build_world(setup: Setup, seed: int) -> World:
         field=setup.field, ball=setup.ball,
         robots=[RobotEntry(team=scenario.robot.team, id=scenario.robot.id,
                            config=setup.robot, start=scenario.robot)],
-        ball_start=scenario.ball, obstacles=scenario.obstacles,
+        ball_start=scenario.ball, obstacles=setup.bodies,
         noise=setup.noise, timing=setup.timing, seed=seed,
     )
 

@@ -118,7 +118,7 @@ class World:
         self._ball_qpos, self._ball_dof = self._locate_ball(ball_start)
         self._mocap = [
             (k, int(self.model.body_mocapid[self.model.body(model.obstacle_body(k)).id]))
-            for k, spec in enumerate(self._obstacles) if spec.velocity != (0.0, 0.0)
+            for k, spec in enumerate(self._obstacles) if model.is_moving(spec)
         ]
         self._geom_entity = self._collision_entities()
         self._touching: set[tuple[int, int]] = set()
@@ -295,10 +295,10 @@ class World:
             bx, by = position.tolist()
             bvx, bvy = d.qvel[self._ball_dof:self._ball_dof + 2].tolist()
             ball = messages.BodyTruth(position=(bx, by), velocity=(bvx, bvy),
-                                      radius=self._ball_config.radius_m)
+                                      radius=self._ball_config.radius_m, name="ball")
         obstacles = [
-            messages.BodyTruth(position=tuple(self._obstacle_position(k).tolist()),
-                               velocity=spec.velocity, radius=spec.radius)
+            messages.BodyTruth(position=_moved(spec, self.t), velocity=_velocity(spec, self.t),
+                               radius=spec.radius, name=spec.name or f"obstacle_{k}")
             for k, spec in enumerate(self._obstacles)
         ]
         return messages.Truth(tick=self.tick, t=self.t, robots=robots, ball=ball,
@@ -334,5 +334,11 @@ def _world_yaw_rate(quat: np.ndarray, body_angular_velocity: np.ndarray) -> floa
 
 
 def _moved(spec: ObstacleSpec, t: float) -> tuple[float, float]:
-    """Position of an obstacle at time t: p0 + v t."""
-    return (spec.position[0] + spec.velocity[0] * t, spec.position[1] + spec.velocity[1] * t)
+    """Position of an obstacle at time t: p0 + v t + a t^2 / 2."""
+    (x, y), (vx, vy), (ax, ay) = spec.position, spec.velocity, spec.acceleration
+    return (x + vx * t + 0.5 * ax * t * t, y + vy * t + 0.5 * ay * t * t)
+
+
+def _velocity(spec: ObstacleSpec, t: float) -> tuple[float, float]:
+    """Velocity of an obstacle at time t: v + a t."""
+    return (spec.velocity[0] + spec.acceleration[0] * t, spec.velocity[1] + spec.acceleration[1] * t)

@@ -16,14 +16,18 @@ from typing import ClassVar
 import numpy as np
 
 from mermaid_lite.config import RobotConfig
-from mermaid_lite.messages import CommandKind, Priority
+from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
-from mermaid_lite.scenario import StabilizeParams
-from primitives.kinematics import wrap_angle
+from mermaid_lite.scenario import StabilizeParams, TrackParams
+from primitives.kinematics import B, wrap_angle
+from primitives.orientation import (OrientationReference, TorqueOrientationParams,
+                                    TorqueOrientationState, VelocityOrientationParams,
+                                    face_point, orientation_torque, orientation_velocity)
 from primitives.shaping import motion_budget, shape_velocity
-from primitives.orientation import OrientationReference, VelocityOrientationParams, orientation_velocity
 from primitives.stabilization import (StabilizationParams, continuous_stabilization,
                                       discrete_stabilization)
+from primitives.tracking import (DiscreteTrackingState, PointReference, TrackingParams,
+                                 continuous_tracking, discrete_tracking)
 
 
 class Status(enum.Enum):
@@ -137,3 +141,75 @@ class GoToPosture(PrimitiveAction):
 
     def status(self) -> Status:
         return Status.RUNNING if self._held_since is None else Status.SUCCESS
+
+
+class TrackObject(PrimitiveAction):
+    """Follow a moving object at a distance, facing it: point tracking (3.16)/(3.20) of the
+    point `distance_m` behind it along its velocity, and torque orientation control (3.43)
+    towards its bearing (independent position and orientation references).
+
+    The object is the perceived obstacle nearest to where it is expected (it starts at the
+    task's hint). Behind a slow object (< 0.2 m/s) the point is on the robot's side of it.
+    """
+
+    name = "track_object"
+    SLOW_M_S = 0.2
+    GATE_M = 1.0  # largest jump of the object between two cycles still taken as the object
+
+    def __init__(self, start_hint: np.ndarray, params: TrackParams) -> None:
+        self.params = params
+        self.tracking = TrackingParams(*params.lambda_rad_s)
+        self.orientation = TorqueOrientationParams()
+        self._expected = np.asarray(start_hint, dtype=float)
+        self._orientation_state = TorqueOrientationState()
+        self._discrete: DiscreteTrackingState | None = None
+        self._lost = False
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        self._orientation_state = TorqueOrientationState()
+        self._discrete = None
+
+    def _find(self, obstacles: tuple[ObstacleEstimate, ...]) -> ObstacleEstimate | None:
+        if not obstacles:
+            return None
+        nearest = min(obstacles, key=lambda o: float(np.linalg.norm(np.array(o.position) - self._expected)))
+        if np.linalg.norm(np.array(nearest.position) - self._expected) > self.GATE_M:
+            return None
+        return nearest
+
+    def reference(self, beliefs: Beliefs, target: ObstacleEstimate) -> PointReference:
+        """The point to track: `distance_m` behind the object, moving with it."""
+        p_o, v_o = np.array(target.position), np.array(target.velocity)
+        speed = float(np.linalg.norm(v_o))
+        if speed >= self.SLOW_M_S:
+            back = -v_o / speed
+        else:
+            away = beliefs.position - p_o
+            back = away / max(float(np.linalg.norm(away)), 1e-9)
+        return PointReference(p_o + self.params.distance_m * back, v_o, np.zeros(2))
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        target = self._find(beliefs.obstacles)
+        self._lost = target is None
+        p, theta, omega = beliefs.position, beliefs.theta, float(beliefs.velocity[2])
+        v_robot = B(theta).T @ beliefs.velocity[:2]
+        if target is None:  # not in sight: stop translating and turning
+            return ChassisCommand("acceleration", np.array([*(-v_robot / 0.5), -omega / 0.5]),
+                                  self.params.priority, primitive="lost")
+        self._expected = np.array(target.position) + np.array(target.velocity) * period_s
+        ref = self.reference(beliefs, target)
+        if self.params.law == "continuous":
+            a = continuous_tracking(p, v_robot, theta, omega, ref, self.tracking)
+        else:
+            state = DiscreteTrackingState(
+                v_prev=v_robot, p_e_prev=None if self._discrete is None else self._discrete.p_e_prev)
+            a, self._discrete = discrete_tracking(state, p, theta, omega, ref, period_s, self.tracking)
+        relative_velocity = np.array(target.velocity) - beliefs.velocity[:2]
+        bearing = face_point(p, np.array(target.position), relative_velocity)
+        alpha, self._orientation_state = orientation_torque(
+            self._orientation_state, theta, bearing, period_s, self.orientation)
+        return ChassisCommand("acceleration", np.array([a[0], a[1], alpha]), self.params.priority,
+                              primitive=f"tracking_{self.params.law}+orientation_torque")
+
+    def status(self) -> Status:
+        return Status.FAILURE if self._lost else Status.RUNNING

@@ -8,50 +8,39 @@ actions (terminate the old one, initialise the new one) when the answer changes.
 from __future__ import annotations
 
 import abc
-from typing import ClassVar
-
 import numpy as np
 
 from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import RosterEntry
-from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction
+from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction, TrackObject
 from mermaid_lite.navigation.beliefs import Beliefs
 
 
 class Behaviour(abc.ABC):
-    name: ClassVar[str]
+    name: str
 
     @abc.abstractmethod
     def update(self, beliefs: Beliefs) -> PrimitiveAction:
         """The primitive action that should drive the robot now (fast, no control work)."""
 
 
-class Idle(Behaviour):
-    """Stand still."""
+class SingleAction(Behaviour):
+    """A task done by one primitive action throughout (stabilize, track, idle)."""
 
-    name = "idle"
-
-    def __init__(self) -> None:
-        self._hold = Hold()
-
-    def update(self, beliefs: Beliefs) -> PrimitiveAction:
-        return self._hold
-
-
-class Stabilize(Behaviour):
-    """Go to a posture and stay there (the `stabilize` task)."""
-
-    name = "stabilize"
-
-    def __init__(self, action: GoToPosture) -> None:
-        self._action = action
+    def __init__(self, name: str, action: PrimitiveAction) -> None:
+        self.name = name
+        self.action = action
 
     def update(self, beliefs: Beliefs) -> PrimitiveAction:
-        return self._action
+        return self.action
 
 
 def behaviour_for(entry: RosterEntry | None, robot: RobotConfig) -> Behaviour:
-    """The behaviour that runs a roster entry's task (Idle for robots without one)."""
+    """The behaviour that runs a roster entry's task (idle for robots without one)."""
     if entry is not None and entry.task == "stabilize" and entry.goal is not None:
-        return Stabilize(GoToPosture(np.asarray(entry.goal, dtype=float), entry.stabilize, robot))
-    return Idle()
+        goal = np.asarray(entry.goal, dtype=float)
+        return SingleAction("stabilize", GoToPosture(goal, entry.stabilize, robot))
+    if entry is not None and entry.task == "track" and entry.target_start is not None:
+        hint = np.asarray(entry.target_start, dtype=float)
+        return SingleAction("track", TrackObject(hint, entry.track))
+    return SingleAction("idle", Hold())

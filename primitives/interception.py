@@ -1,0 +1,836 @@
+"""Moving-ball interception: IPNG, point tracking and braking, section 4.2 of the thesis.
+
+State (`Interceptor`): the active `InterceptionMode`, whether the final switch to point tracking
+(t_S2) has happened, the torque orientation controller's e_{n-1} (rad) and the last commanded
+world acceleration (m/s², for the bearing's feed-forward). Everything else is a pure function.
+Inputs: `RobotState` — position p_r (m), orientation θ_r (rad), velocity ṗ_r (m/s) and angular
+velocity ω (rad/s), world frame; `BallState` — position p_b (m), velocity ṗ_b (m/s) and
+acceleration p̈_b (m/s²), world frame, from perception; the measured sample period T (s).
+Output: `InterceptionCommand` — the chassis linear acceleration a = [a_x, a_y] (m/s², ROBOT
+frame) and angular acceleration α (rad/s²) an acceleration-type `Command` carries, always within
+the wheel limits α^a_MAX; the mode; diagnostics (interception point, LOS angle, λ, a_b).
+Parameters (`InterceptionParams`): R_f and d_i (m), the navigation constant N, the tracking
+poles λ (rad/s), the braking deceleration K (m/s²), the tolerances of the conditions at I, the
+ball model C_rr, the orientation controller; the wheel limits come as `WheelLimits`.
+
+Thesis: ball model 4.1 (4.1)-(4.3); interception trajectory 4.2.2 (4.4)-(4.6); IPNG 4.2.4
+(4.7)-(4.16); signal conditioning 4.2.5 (4.17)-(4.20); point tracking onto p_i with an
+overshoot-free λ 4.2.6 (4.21) with 3.2 (3.28)-(3.30); the switching of 4.2.7 / figure 16 and
+braking (4.23); orientation by the torque controller of 3.3.2 facing the ball (condition 4).
+
+Choices (the thesis leaves them open):
+- d_i = R_f + 0.05 m = 0.35 m (ERRATA 8: d_i > R_f, as small as possible). Braking at K from I
+  meets the ball at a relative speed ≈ √(2 (K - C_rr g)(d_i - R_f)): 0.19-0.22 m/s for
+  K = 0.5 m/s² and the balls of sections 6.2 and 7.4, inside δ_v = 0.3 m/s.
+- N = 3 (> 2 for guaranteed interception [31]; 3 is the classical choice: it nulls the LOS
+  rate in finite time without the large early commands of N ≥ 4).
+- K = 0.5 m/s², the deceleration the thesis' t_S3 = 6.87 s -> t_total = 8.50 s implies.
+- λ_desired = 1.5 rad/s; λ_max = 1/(10 T) (section 3.2, the validity of the continuous law).
+- t_S2: in IPNG, the robot and ball are predicted one step ahead (robot: the IPNG command held
+  for T; ball: the model of 4.1) and the λ search is run there; if no λ is both overshoot-free
+  and within the wheel limits, tracking takes over now, the last step at which it still can.
+- Overshoot (3.28)-(3.30) is judged per world component as in the thesis, with a tolerance:
+  λ must keep each component's crossing of zero below `overshoot_tol_m` (0 m gives the printed
+  condition λ ≥ -ė(0)/e(0) exactly, with the sign misprint of (3.30) corrected as in
+  `primitives.tracking.overshoots`).
+- The angular acceleration is clipped to a share (25 %) of the wheel budget before the linear
+  part is computed, so (4.18)-(4.20) and (4.21) see the α actually sent, and every command is
+  achievable as sent: the driver's saturation never has to distort it.
+- Besides (4.20), a_b also keeps the wheel speeds after one step within ω^a_MAX (an extension:
+  accelerating a wheel beyond its speed limit only misleads the one-step prediction).
+- A ball slower than `rest_speed_m_s` has no direction of motion: I is then placed on the
+  robot's side, p_i = p_b + d_i (p_r - p_b)/|p_r - p_b|; braking there only stops the robot (the
+  final approach to a ball at rest is left to the caller).
+- (4.5)-(4.6) are used as printed (straight path): the term d_i dv̂_b/dt, zero for a ball
+  slowed by rolling friction only, is neglected.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mermaid_lite.config import BallConfig, RobotConfig
+from primitives.kinematics import B, B_dot, Vector, check_period, wrap_angle
+from primitives.limits import WheelLimits, admissible_gain, largest_fit
+from primitives.orientation import (
+    OrientationReference,
+    TorqueOrientationParams,
+    TorqueOrientationState,
+    face_point,
+    orientation_torque,
+)
+
+G_M_S2 = 9.81  # g of (4.2)
+_TINY = 1e-12
+# Samples of λ when no λ fits the wheels: the one with the smallest peak wheel value is used.
+_FALLBACK_SAMPLES = 33
+# Directions of the 1-D projections in `min_intercept_time` (over [0, π)) and its time grids.
+_BOUND_DIRECTIONS = 24
+_BOUND_GRID = 96
+_BOUND_REFINE = 48
+
+
+def _vec(x: ArrayLike) -> Vector:
+    return np.asarray(x, dtype=np.float64).reshape(2)
+
+
+# ------------------------------------------------------------------------------------------
+# 4.1 Ball model
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BallModel:
+    """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g."""
+
+    c_rr: float = 0.015
+    g_m_s2: float = G_M_S2
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.c_rr) and self.c_rr >= 0.0):
+            raise ValueError(f"c_rr must be finite and >= 0, got {self.c_rr!r}")
+        if not (math.isfinite(self.g_m_s2) and self.g_m_s2 > 0.0):
+            raise ValueError(f"g must be finite and > 0 m/s^2, got {self.g_m_s2!r}")
+
+    @classmethod
+    def from_config(cls, ball: BallConfig) -> BallModel:
+        return cls(c_rr=ball.rolling_resistance)
+
+    @property
+    def deceleration_m_s2(self) -> float:
+        """|f_r| / m_B = C_rr g (m/s²) (4.2)."""
+        return self.c_rr * self.g_m_s2
+
+
+def ball_acceleration(v_b: ArrayLike, model: BallModel) -> Vector:
+    """p̈_b = f_r / m_B = -C_rr g v̂_b (4.1)-(4.2) with no external force; 0 at rest."""
+    v = _vec(v_b)
+    speed = float(np.hypot(*v))
+    if speed == 0.0:
+        return np.zeros(2)
+    return -model.deceleration_m_s2 * v / speed
+
+
+def ball_time_to_stop(v_b: ArrayLike, model: BallModel) -> float:
+    """|ṗ_b| / (C_rr g) (s): when the friction of (4.2) stops the ball (inf if C_rr = 0)."""
+    speed = float(np.hypot(*_vec(v_b)))
+    if speed == 0.0:
+        return 0.0
+    c = model.deceleration_m_s2
+    return speed / c if c > 0.0 else math.inf
+
+
+def predict_ball(
+    p_b: ArrayLike, v_b: ArrayLike, tau: ArrayLike, model: BallModel
+) -> tuple[Vector, Vector]:
+    """(p_b(τ), ṗ_b(τ)) (m, m/s, world) after τ ≥ 0 s of (4.3) with f = 0.
+
+    The ball decelerates at C_rr g along -v̂_b on a straight line until it stops, then stays.
+    τ may be an array of shape (k,): the results then have shape (k, 2).
+    """
+    p, v = _vec(p_b), _vec(v_b)
+    t = np.asarray(tau, dtype=np.float64)
+    if np.any(t < 0.0):
+        raise ValueError("prediction horizon must be >= 0 s")
+    speed = float(np.hypot(*v))
+    if speed == 0.0:
+        shape = t.shape + (2,)
+        return np.broadcast_to(p, shape).copy(), np.zeros(shape)
+    u = v / speed
+    c = model.deceleration_m_s2
+    t_eff = np.minimum(t, ball_time_to_stop(v, model))
+    s = speed * t_eff - 0.5 * c * t_eff**2  # distance travelled
+    w = speed - c * t_eff  # speed left
+    return p + s[..., None] * u, w[..., None] * u
+
+
+# ------------------------------------------------------------------------------------------
+# States, parameters, outputs
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RobotState:
+    """p_r (m), θ_r (rad), ṗ_r (m/s) and ω (rad/s), all world frame."""
+
+    p: Vector
+    theta: float
+    v: Vector
+    omega: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "p", _vec(self.p))
+        object.__setattr__(self, "v", _vec(self.v))
+
+    @property
+    def v_robot(self) -> Vector:
+        """The chassis velocity in the robot frame, B⁻¹(θ) ṗ_r (m/s)."""
+        return np.asarray(B(self.theta).T @ self.v)
+
+
+@dataclass(frozen=True, eq=False)
+class BallState:
+    """p_b (m), ṗ_b (m/s) and p̈_b (m/s²), world frame (perception's estimate)."""
+
+    p: Vector
+    v: Vector
+    a: Vector = field(default_factory=lambda: np.zeros(2))
+
+    def __post_init__(self) -> None:
+        for name in ("p", "v", "a"):
+            object.__setattr__(self, name, _vec(getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class InterceptionParams:
+    """Parameters of section 4.2; lengths in m, speeds m/s, accelerations m/s², λ in rad/s.
+
+    holding_distance_m: R_f, robot centre to ball centre in possession (4.2.2, condition 1).
+    d_i_m: ball centre to I (4.4); ERRATA 8: > R_f.
+    navigation_constant: N of (4.11), > 2.
+    lambda_desired_rad_s, lambda_max_rad_s: the tracking pole λ1 = λ2 = λ wanted and its upper
+      bound (None: 1/(10 T), section 3.2); the search of 4.2.6 moves λ within (0, λ_max].
+    overshoot_tol_m: the largest crossing of a component's zero accepted as "no overshoot".
+    braking_decel_m_s2: K of (4.23).
+    position_tol_m, velocity_tol_m_s, accel_tol_m_s2, heading_tol_rad: "≅ 0" of the conditions
+      at I (4.2.2, segment S-I, and condition 4 with δ_θ).
+    rest_speed_m_s: below it the ball has no direction of motion (see the module docstring).
+    stop_speed_m_s: braking ends (mode "done") below this robot speed.
+    angular_share: the part of α^a_MAX the angular acceleration may take, in [0, 1).
+    """
+
+    holding_distance_m: float = 0.30
+    d_i_m: float = 0.35
+    navigation_constant: float = 3.0
+    lambda_desired_rad_s: float = 1.5
+    lambda_max_rad_s: float | None = None
+    overshoot_tol_m: float = 0.01
+    braking_decel_m_s2: float = 0.5
+    position_tol_m: float = 0.03
+    velocity_tol_m_s: float = 0.1
+    accel_tol_m_s2: float = 0.5
+    heading_tol_rad: float = 0.1
+    rest_speed_m_s: float = 0.05
+    stop_speed_m_s: float = 0.01
+    angular_share: float = 0.25
+    ball: BallModel = field(default_factory=BallModel)
+    orientation: TorqueOrientationParams = field(default_factory=TorqueOrientationParams)
+
+    def __post_init__(self) -> None:
+        positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
+                    "braking_decel_m_s2", "position_tol_m", "velocity_tol_m_s", "accel_tol_m_s2",
+                    "heading_tol_rad", "rest_speed_m_s", "stop_speed_m_s")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not self.d_i_m > self.holding_distance_m:  # ERRATA 8
+            raise ValueError(f"d_i ({self.d_i_m} m) must exceed R_f ({self.holding_distance_m} m)")
+        if not self.navigation_constant > 2.0:
+            raise ValueError(f"N must be > 2 (4.11), got {self.navigation_constant!r}")
+        if self.lambda_max_rad_s is not None and not self.lambda_max_rad_s > 0.0:
+            raise ValueError(f"lambda_max must be > 0 rad/s, got {self.lambda_max_rad_s!r}")
+        if not (math.isfinite(self.overshoot_tol_m) and self.overshoot_tol_m >= 0.0):
+            raise ValueError(f"overshoot_tol_m must be >= 0, got {self.overshoot_tol_m!r}")
+        if not 0.0 <= self.angular_share < 1.0:
+            raise ValueError(f"angular_share must be in [0, 1), got {self.angular_share!r}")
+
+    @classmethod
+    def from_config(cls, robot: RobotConfig, ball: BallConfig, **overrides: object
+                    ) -> InterceptionParams:
+        """R_f from the robot, d_i = R_f + 0.05 m, C_rr from the ball; keywords override."""
+        r_f = robot.ball_holding_distance_m
+        values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
+                                     "ball": BallModel.from_config(ball)}
+        values.update(overrides)
+        return cls(**values)  # type: ignore[arg-type]
+
+    def lambda_max(self, T: float) -> float:
+        """λ_max (rad/s): the parameter, or 1/(10 T) for the measured T (section 3.2)."""
+        return self.lambda_max_rad_s if self.lambda_max_rad_s is not None else 0.1 / T
+
+
+class InterceptionMode(enum.Enum):
+    """The motion control in charge (figure 16)."""
+
+    TRACKING = "tracking"
+    """Point tracking onto p_i(t) (4.21): while V_R < V_B, and from t_S2 until I is reached."""
+    IPNG = "ipng"
+    """Ideal Proportional Navigation Guidance with LOS conditioning (4.16)+(4.20)."""
+    BRAKING = "braking"
+    """Constant deceleration K against the robot's velocity (4.23), from t_S3, once at I."""
+    DONE = "done"
+    """The robot has stopped after braking; the command holds it still."""
+
+
+@dataclass(frozen=True, eq=False)
+class InterceptionPoint:
+    """p_i (m), ṗ_i (m/s), p̈_i (m/s²), world frame; `direction`: unit vector from ball to I."""
+
+    p_i: Vector
+    v_i: Vector
+    a_i: Vector
+    direction: Vector
+    ball_at_rest: bool
+
+
+@dataclass(frozen=True)
+class LineOfSight:
+    """Range r (m), θ_LOS (rad, world), ṙ (m/s) and θ̇_LOS (rad/s) of (4.9)-(4.15)."""
+
+    range_m: float
+    theta_los: float
+    range_rate: float
+    los_rate: float
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingChoice:
+    """The outcome of the λ search of 4.2.6.
+
+    lam: the λ used (rad/s); a: the chassis acceleration (m/s², robot frame), (4.21) with that λ,
+    scaled into the wheel limits if no λ fits; a_world: the world acceleration it gives;
+    lambda_min: the smallest overshoot-free λ; within_limits: (4.21) itself fits the wheels;
+    overshoot_free: lambda_min ≤ λ.
+    """
+
+    lam: float
+    a: Vector
+    a_world: Vector
+    lambda_min: float
+    within_limits: bool
+    overshoot_free: bool
+
+    @property
+    def feasible(self) -> bool:
+        """A λ exists that is both overshoot-free and within the wheel limits."""
+        return self.within_limits and self.overshoot_free
+
+
+@dataclass(frozen=True, eq=False)
+class InterceptionDiagnostics:
+    """What the step saw and chose. Angles in rad, world frame.
+
+    p_i, v_i: the interception point and its velocity; theta_los, range_m, los_rate: the LOS
+    from the robot to I (4.9)-(4.15); bearing: λ(t), the robot-to-ball angle (condition 4);
+    lam, lambda_min: tracking's λ and its overshoot-free minimum (None outside tracking);
+    a_b: the LOS conditioning (None outside IPNG); overshoot_inevitable: tracking found no λ
+    both overshoot-free and within limits.
+    """
+
+    p_i: Vector
+    v_i: Vector
+    theta_los: float
+    range_m: float
+    los_rate: float
+    bearing: float
+    lam: float | None = None
+    lambda_min: float | None = None
+    a_b: float | None = None
+    overshoot_inevitable: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class InterceptionCommand:
+    """a = [a_x, a_y] (m/s², robot frame), α (rad/s²), the mode in charge, diagnostics."""
+
+    a: Vector
+    alpha: float
+    mode: InterceptionMode
+    diagnostics: InterceptionDiagnostics
+
+    @property
+    def value(self) -> tuple[float, float, float]:
+        """(a_x, a_y, α): the value of an acceleration-type `Command`."""
+        return float(self.a[0]), float(self.a[1]), float(self.alpha)
+
+
+# ------------------------------------------------------------------------------------------
+# 4.2.2 Interception trajectory
+# ------------------------------------------------------------------------------------------
+
+
+def interception_point(
+    p_b: ArrayLike, v_b: ArrayLike, a_b: ArrayLike, d_i: float, p_r: ArrayLike,
+    rest_speed: float,
+) -> InterceptionPoint:
+    """p_i = p_b + d_i v̂_b (4.4), ṗ_i = ṗ_b (4.5), p̈_i = p̈_b (4.6).
+
+    A ball slower than rest_speed (m/s) has no v̂_b: I is then on the robot's side,
+    p_b + d_i (p_r - p_b)/|p_r - p_b| (along e_x if the robot is on the ball).
+    """
+    pb, vb, ab, pr = _vec(p_b), _vec(v_b), _vec(a_b), _vec(p_r)
+    speed = float(np.hypot(*vb))
+    at_rest = speed < rest_speed
+    if not at_rest:
+        u = vb / speed  # [cos, sin](atan2(ẏ_b, ẋ_b)) of (4.4)
+    else:
+        d = pr - pb
+        n = float(np.hypot(*d))
+        u = d / n if n > 0.0 else np.array([1.0, 0.0])
+    return InterceptionPoint(p_i=pb + d_i * u, v_i=vb, a_i=ab, direction=u, ball_at_rest=at_rest)
+
+
+# ------------------------------------------------------------------------------------------
+# 4.2.4 IPNG and 4.2.5 signal conditioning
+# ------------------------------------------------------------------------------------------
+
+
+def line_of_sight(p_r: ArrayLike, v_r: ArrayLike, p_t: ArrayLike, v_t: ArrayLike) -> LineOfSight:
+    """The LOS from pursuer (p_r, ṗ_r) to target (p_t, ṗ_t), world frame (4.7)-(4.15)."""
+    pr, vr, pt, vt = _vec(p_r), _vec(v_r), _vec(p_t), _vec(v_t)
+    d = pt - pr  # r of (4.9)
+    r = float(np.hypot(*d))
+    V_R, alpha = float(np.hypot(*vr)), math.atan2(vr[1], vr[0])  # (4.7)
+    V_B, beta = float(np.hypot(*vt)), math.atan2(vt[1], vt[0])  # (4.8)
+    if r < _TINY:  # on the target: the LOS is undefined, report no rotation
+        return LineOfSight(r, 0.0, -float(np.hypot(*(vt - vr))), 0.0)
+    th = math.atan2(d[1], d[0])  # (4.10)
+    r_dot = V_B * math.cos(th - beta) - V_R * math.cos(th - alpha)  # (4.14)
+    los_rate = (-V_B * math.sin(th - beta) + V_R * math.sin(th - alpha)) / r  # (4.15)
+    return LineOfSight(r, th, r_dot, los_rate)
+
+
+def ipng_acceleration(los: LineOfSight, N: float) -> Vector:
+    """a^W_IPNG = B(θ_LOS)(N ṙ × θ̇_LOS) (m/s², world) (4.11)-(4.16).
+
+    With ṙ = ṙ e_r + r θ̇ e_θ (4.13) and θ̇_LOS = θ̇ e_k: ṙ × θ̇_LOS = θ̇ (r θ̇ e_r - ṙ e_θ).
+    """
+    th_dot = los.los_rate
+    a_los = N * th_dot * np.array([los.range_m * th_dot, -los.range_rate])  # (4.11)-(4.13)
+    return np.asarray(B(los.theta_los) @ a_los)  # (4.16)
+
+
+def los_conditioning(
+    base_wheels: ArrayLike, theta_r: float, theta_los: float, limits: WheelLimits,
+    wheel_speeds: ArrayLike | None = None, T: float | None = None,
+) -> float:
+    """a_b ≥ 0 (m/s²): the largest acceleration along the LOS the wheels still admit (4.20).
+
+    base_wheels: φ̈_i (rad/s²) of the command without a_b (4.17), α included; φ̈_i^b is the
+    wheel image of the LOS unit vector through R⁻¹(θ_r) and B(θ_LOS) (4.18)-(4.19). ERRATA 4:
+    both bounds ±α^a_MAX, minimum over wheels, never negative. If wheel_speeds φ̇_i (rad/s) and
+    T are given, also |φ̇_i + T (φ̈_i + a_b φ̈_i^b)| ≤ ω^a_MAX (extension, module docstring).
+    """
+    unit = limits.direction_wheels(theta_r, (math.cos(theta_los), math.sin(theta_los)))
+    base = np.asarray(base_wheels, dtype=np.float64)
+    a_b = admissible_gain(base, unit, limits.alpha_max_rad_s2)  # (4.20), ERRATA 4
+    if wheel_speeds is not None and T is not None:
+        speeds = np.asarray(wheel_speeds, dtype=np.float64) + T * base
+        a_b = min(a_b, admissible_gain(speeds, T * unit, limits.omega_max_rad_s))
+    return a_b
+
+
+def chassis_acceleration(a_world: ArrayLike, theta: float, omega: float, v_world: ArrayLike
+                         ) -> Vector:
+    """a = B⁻¹(θ)(p̈ - Ḃ(θ) v) (m/s², robot frame) giving the world acceleration p̈ (3.15)."""
+    v_robot = B(theta).T @ _vec(v_world)
+    return np.asarray(B(theta).T @ (_vec(a_world) - B_dot(theta, omega) @ v_robot))
+
+
+def _world_of(a_robot: Vector, theta: float, omega: float, v_world: Vector) -> Vector:
+    """p̈ = B(θ) a + Ḃ(θ) v (3.15), v in the robot frame."""
+    return np.asarray(B(theta) @ a_robot + B_dot(theta, omega) @ (B(theta).T @ v_world))
+
+
+# ------------------------------------------------------------------------------------------
+# 4.2.6 Point tracking onto p_i with an overshoot-free λ
+# ------------------------------------------------------------------------------------------
+
+
+def overshoot_depth(e0: ArrayLike, e_dot0: ArrayLike, lam: float) -> Vector:
+    """Per component: how far (m) (3.28) from e(0), ė(0) with λ1 = λ2 = λ crosses past zero.
+
+    e(t) = (e0 + u t) e^{-λt}, u = ė0 + λ e0; it crosses iff e0 u < 0 (λ < -ė0/e0, (3.29)-(3.30)
+    corrected), and its extreme beyond zero is e(t*) = (u/λ) exp(-ė0/u) at t* = ė0/(λ u).
+    e0 = 0 never crosses (its excursion is not an overshoot, as in `tracking.overshoots`).
+    """
+    e, ed = np.atleast_1d(np.asarray(e0, dtype=np.float64)), np.atleast_1d(
+        np.asarray(e_dot0, dtype=np.float64))
+    u = ed + lam * e
+    crossing = e * u < 0.0
+    out = np.zeros_like(e)
+    uc = u[crossing]
+    out[crossing] = np.abs(uc / lam) * np.exp(-ed[crossing] / uc)
+    return out
+
+
+def overshoot_free_lambda_min(e0: ArrayLike, e_dot0: ArrayLike, tol: float = 0.0) -> float:
+    """The smallest λ (rad/s) for which no component crosses zero by more than tol (m).
+
+    tol = 0: max over closing components of -ė(0)/e(0) (3.29)-(3.30), 0 if none closes. For
+    tol > 0 each closing component's depth decreases from ∞ (λ -> 0) to 0 (λ = -ė0/e0); the λ
+    where it equals tol is found by bisection.
+    """
+    e, ed = np.atleast_1d(np.asarray(e0, dtype=np.float64)), np.atleast_1d(
+        np.asarray(e_dot0, dtype=np.float64))
+    lam_min = 0.0
+    for ek, edk in zip(e, ed):
+        if not ek * edk < 0.0:
+            continue
+        hi = -edk / ek  # depth 0 from here on
+        if tol > 0.0 and hi > lam_min:
+            lo = lam_min  # λ ≤ lam_min is already excluded by another component
+            if lo == 0.0 or overshoot_depth(ek, edk, lo)[0] > tol:
+                lo = lo if lo > 0.0 else hi * 1e-9
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    if overshoot_depth(ek, edk, mid)[0] > tol:
+                        lo = mid
+                    else:
+                        hi = mid
+            else:
+                hi = lo
+        lam_min = max(lam_min, hi)
+    return lam_min
+
+
+def _quadratic_roots(c2: float, c1: float, c0: float) -> list[float]:
+    """Real roots of c2 λ² + c1 λ + c0 = 0 (a line or a constant if c2 vanishes)."""
+    scale = max(abs(c2), abs(c1), abs(c0), _TINY)
+    if abs(c2) <= 1e-14 * scale:
+        return [-c0 / c1] if abs(c1) > 1e-14 * scale else []
+    disc = c1 * c1 - 4.0 * c2 * c0
+    if disc < 0.0:
+        return []
+    q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))  # stable form
+    roots = [q / c2]
+    if q != 0.0:
+        roots.append(c0 / q)
+    return roots
+
+
+def track_interception_point(
+    robot: RobotState,
+    ip: InterceptionPoint,
+    alpha: float,
+    limits: WheelLimits,
+    lambda_desired: float,
+    lambda_max: float,
+    overshoot_tol: float = 0.0,
+) -> TrackingChoice:
+    """(4.21) with p_g = p_i and the λ search of 4.2.6.
+
+    a_pT(λ) = B⁻¹(θ_r)(-Ḃ(θ_r) v + p̈_i - 2λ(ṗ_r - ṗ_i) - λ²(p_r - p_i)). Its wheel image with α
+    added is quadratic in λ, so the λ where a wheel reaches ±α^a_MAX are the roots of six-odd
+    quadratics: the admissible set within [λ_min, λ_max] (λ_min overshoot-free) is a union of
+    intervals between those roots. The λ of that set closest to λ_desired is used. If the set is
+    empty, overshoot is inevitable: the λ of [λ_min, λ_max] (or λ_max if λ_min > λ_max) with
+    the smallest peak wheel value is used and its command is scaled into the limits (3.4).
+    """
+    th, om = robot.theta, robot.omega
+    e = robot.p - ip.p_i
+    e_dot = robot.v - ip.v_i
+    Bt = B(th).T
+    k0 = Bt @ (ip.a_i - B_dot(th, om) @ robot.v_robot)
+    k1 = Bt @ (-2.0 * e_dot)
+    k2 = Bt @ (-e)
+    w_ang = limits.angular_wheels(alpha)
+    c0 = limits.linear_wheels(k0) + w_ang
+    c1 = limits.linear_wheels(k1)
+    c2 = limits.linear_wheels(k2)
+    lim = limits.alpha_max_rad_s2
+
+    def a_of(lam: float) -> Vector:
+        return np.asarray(k0 + lam * k1 + lam * lam * k2)
+
+    def peak(lam: float) -> float:
+        return float(np.max(np.abs(c0 + lam * c1 + lam * lam * c2)))
+
+    lam_min = overshoot_free_lambda_min(e, e_dot, overshoot_tol)
+    lo = max(lam_min, 1e-6 * lambda_max)  # λ > 0
+    hi = lambda_max
+    best: float | None = None
+    if lo <= hi:
+        points = [lo, hi]
+        for i in range(c0.shape[0]):
+            for bound in (lim, -lim):
+                points += [x for x in _quadratic_roots(c2[i], c1[i], c0[i] - bound) if lo < x < hi]
+        points = sorted(set(points))
+        target = min(max(lambda_desired, lo), hi)
+        cands: list[float] = []
+        for a, b in zip(points[:-1], points[1:]):
+            if peak(0.5 * (a + b)) <= lim:
+                cands.append(min(max(target, a), b))
+        if not cands:  # isolated admissible points (tangency), or a degenerate interval
+            cands = [x for x in points if peak(x) <= lim * (1.0 + 1e-9)]
+        if cands:
+            best = min(cands, key=lambda x: abs(x - target))
+    if best is not None:
+        a = a_of(best)
+        return TrackingChoice(best, a, _world_of(a, th, om, robot.v), lam_min, True, True)
+    # Overshoot inevitable: least-violating λ, command scaled into the limits.
+    if lo <= hi:
+        grid = np.linspace(lo, hi, _FALLBACK_SAMPLES)
+        lam = float(min(grid, key=peak))
+    else:
+        lam = hi
+    a = a_of(lam)
+    k = largest_fit(w_ang, limits.linear_wheels(a), lim)
+    a = k * a
+    return TrackingChoice(lam, a, _world_of(a, th, om, robot.v), lam_min, False, lam >= lam_min)
+
+
+# ------------------------------------------------------------------------------------------
+# 4.2.7 Braking
+# ------------------------------------------------------------------------------------------
+
+
+def braking_acceleration(
+    robot: RobotState, alpha: float, K: float, limits: WheelLimits, T: float
+) -> Vector:
+    """a_B = K [cos(α_v + π), sin(α_v + π)] (4.23), α_v the angle of ṗ_r (robot frame out).
+
+    The world deceleration is exactly K against ṗ_r; in the last step (|ṗ_r| ≤ K T) it is
+    -ṗ_r / T, which stops the robot instead of reversing it. Scaled into the wheel limits
+    beside α if K does not fit (it does for K ≤ `WheelLimits.guaranteed_linear_accel`).
+    """
+    speed = float(np.hypot(*robot.v))
+    if speed == 0.0:
+        a_w = np.zeros(2)
+    elif speed <= K * T:
+        a_w = -robot.v / T
+    else:
+        ang = math.atan2(robot.v[1], robot.v[0])
+        a_w = K * np.array([math.cos(ang + math.pi), math.sin(ang + math.pi)])  # (4.23)
+    a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
+    k = largest_fit(limits.angular_wheels(alpha), limits.linear_wheels(a), limits.alpha_max_rad_s2)
+    return np.asarray(k * a)
+
+
+# ------------------------------------------------------------------------------------------
+# Minimum-time bound
+# ------------------------------------------------------------------------------------------
+
+
+def _reach_max(v0: np.ndarray, v1: np.ndarray, t: np.ndarray, a: float, vmax: np.ndarray
+               ) -> np.ndarray:
+    """Largest 1-D displacement in time t from speed v0 to v1, |ẍ| ≤ a, |ẋ| ≤ vmax.
+
+    Bang-bang: +a up to v_p = (a t + v0 + v1)/2 (or to vmax, then cruise), then -a down to v1.
+    Needs |v1 - v0| ≤ a t. Increasing in v0 and in v1.
+    """
+    vp = 0.5 * (a * t + v0 + v1)
+    free = (2.0 * vp**2 - v0**2 - v1**2) / (2.0 * a)
+    capped = ((2.0 * vmax**2 - v0**2 - v1**2) / (2.0 * a)
+              + vmax * (t - (2.0 * vmax - v0 - v1) / a))
+    return np.where(vp <= vmax, free, capped)
+
+
+def min_intercept_time(
+    robot: RobotState,
+    ball: BallState,
+    limits: WheelLimits,
+    params: InterceptionParams | None = None,
+    horizon_s: float = 60.0,
+) -> float:
+    """A lower bound (s) on the time to reach I with the ball's velocity (the conditions at I).
+
+    Derivation. Whatever the controller, the chassis obeys |a| ≤ a_max and |v| ≤ v_max, the
+    best case over all directions and all α, ω (`WheelLimits.best_linear_accel/_speed`: the
+    wheel values' spread, 2.93 m/s² and 4.0 m/s for OmniSocRob; a non-spinning chassis has 2.54
+    and 3.46 m/s at most). The robot's world acceleration is taken as that chassis
+    acceleration: the bound does not cover steering the velocity by spinning the chassis
+    (the Ḃ v term of (3.15)). The robot meets I at t iff it can be at p_i(t) with ṗ_b(t),
+    within params' position_tol_m and velocity_tol_m_s, the ball predicted by the model of 4.1.
+    Along any unit vector n that requires a 1-D double integrator (|ẍ| ≤ a_max, |ẋ| ≤ v_max)
+    to go from n·p_r, n·ṗ_r to n·p_i(t), n·ṗ_b(t) in t: bang-bang up (to v_max at most) and
+    down gives the interval of reachable displacements, whose ends grow with the final speed,
+    so the velocity tolerance widens it to [D_min(v_lo), D_max(v_hi)]. Testing 24 directions
+    is a necessary condition: the true earliest time is not below the first t passing it.
+    Passing is monotone in t (once reachable, I can be followed, the ball decelerating at
+    C_rr g ≪ a_max below v_max), so a grid over [0, horizon_s], refined twice around the first
+    pass, brackets it; the last failing time is returned (inf if none passes by horizon_s).
+    A ball at rest (below rest_speed_m_s): I is anywhere on the circle of radius d_i, reached by
+    no less than |p_b - p_r| - d_i of travel, which the robot covers at best along its velocity.
+    """
+    prm = params if params is not None else InterceptionParams()
+    a_max, v_cap = limits.best_linear_accel(), limits.best_linear_speed()
+    dp, dv = prm.position_tol_m, prm.velocity_tol_m_s
+    ip0 = interception_point(ball.p, ball.v, ball.a, prm.d_i_m, robot.p, prm.rest_speed_m_s)
+    psi = np.arange(_BOUND_DIRECTIONS) * (math.pi / _BOUND_DIRECTIONS)
+    n = np.stack([np.cos(psi), np.sin(psi)], axis=1)  # (K, 2)
+    v0 = n @ robot.v  # (K,)
+    s0 = float(np.hypot(*robot.v))
+
+    def passes(t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=np.float64)
+        if ip0.ball_at_rest:
+            gap = max(0.0, float(np.hypot(*(ball.p - robot.p))) - prm.d_i_m)
+            vm = max(v_cap, s0)
+            v1 = np.minimum(dv, a_max * t + s0)  # end speed along the best direction
+            ok_v = s0 <= a_max * t + dv
+            reach = _reach_max(np.full_like(t, s0), v1, t, a_max, np.full_like(t, vm))
+            return np.asarray(ok_v & (reach + dp >= gap))
+        pb, vb = predict_ball(ball.p, ball.v, t, prm.ball)  # (m, 2)
+        x = (pb + prm.d_i_m * ip0.direction - robot.p) @ n.T  # (m, K)
+        v1 = vb @ n.T
+        tt = t[:, None]
+        vm = np.maximum(v_cap, np.maximum(np.abs(v0)[None, :], np.abs(v1)))
+        v_hi = np.minimum(np.minimum(v1 + dv, vm), v0 + a_max * tt)
+        v_lo = np.maximum(np.maximum(v1 - dv, -vm), v0 - a_max * tt)
+        ok_v = v_lo <= v_hi
+        d_max = _reach_max(np.broadcast_to(v0, x.shape), v_hi, tt, a_max, vm)
+        d_min = -_reach_max(np.broadcast_to(-v0, x.shape), -v_lo, tt, a_max, vm)
+        ok = ok_v & (x <= d_max + dp) & (x >= d_min - dp)
+        return np.asarray(np.all(ok, axis=1))
+
+    lo, hi = 0.0, float(horizon_s)
+    if bool(passes(np.array([0.0]))[0]):
+        return 0.0
+    for samples in (_BOUND_GRID, _BOUND_REFINE, _BOUND_REFINE):
+        grid = np.linspace(lo, hi, samples + 1)[1:]
+        ok = passes(grid)
+        if not ok.any():
+            return math.inf if lo == 0.0 and hi == horizon_s else lo
+        j = int(np.argmax(ok))
+        lo, hi = (float(grid[j - 1]) if j > 0 else lo), float(grid[j])
+    return lo
+
+
+# ------------------------------------------------------------------------------------------
+# Figure 16: the switching logic
+# ------------------------------------------------------------------------------------------
+
+
+class Interceptor:
+    """The control selection of figure 16 (section 4.2.7) as a small state object.
+
+    Configure in __init__, reset with `initialise`, decide with `step`, which is fast and does
+    the work through the pure functions above. Modes, in order (mode="ipng"):
+    - TRACKING while the robot is slower than the ball (V_R < V_B);
+    - IPNG (t_S1) while V_R ≥ V_B, back to TRACKING if V_R < V_B again;
+    - TRACKING for good (t_S2) at the last step at which tracking still finds an overshoot-free
+      λ within the wheel limits: checked on the state predicted one step ahead;
+    - BRAKING (t_S3) once the conditions of 4.2.2 hold at I, then DONE when stopped.
+    mode="tracking" is the thesis' tracking-only baseline: TRACKING, BRAKING, DONE.
+    The orientation follows λ(t), the bearing of the ball, throughout (condition 4).
+    """
+
+    def __init__(self, params: InterceptionParams, limits: WheelLimits,
+                 mode: Literal["ipng", "tracking"] = "ipng") -> None:
+        if mode not in ("ipng", "tracking"):
+            raise ValueError(f"mode must be 'ipng' or 'tracking', got {mode!r}")
+        if params.braking_decel_m_s2 > limits.guaranteed_linear_accel(params.angular_share):
+            raise ValueError("K exceeds the linear acceleration the wheels guarantee")
+        self.params = params
+        self.limits = limits
+        self.use_ipng = mode == "ipng"
+        self._alpha_limit = limits.angular_accel_for_share(params.angular_share)
+        self.initialise()
+
+    def initialise(self) -> None:
+        """Reset to TRACKING, before t_S1."""
+        self._mode = InterceptionMode.TRACKING
+        self._final_tracking = False  # t_S2 has passed
+        self._orientation = TorqueOrientationState()
+        self._a_world_prev = np.zeros(2)
+
+    @property
+    def mode(self) -> InterceptionMode:
+        return self._mode
+
+    def step(self, robot: RobotState, ball: BallState, T: float) -> InterceptionCommand:
+        """One tick: the command for the coming period T (s) and the mode in charge."""
+        check_period(T)
+        prm, lim = self.params, self.limits
+        ip = interception_point(ball.p, ball.v, ball.a, prm.d_i_m, robot.p, prm.rest_speed_m_s)
+        alpha, bearing = self._orient(robot, ball, T)
+        lam_max = prm.lambda_max(T)
+        los = line_of_sight(robot.p, robot.v, ip.p_i, ip.v_i)
+        V_R, V_B = float(np.hypot(*robot.v)), float(np.hypot(*ball.v))
+        diag = dict(p_i=ip.p_i, v_i=ip.v_i, theta_los=los.theta_los, range_m=los.range_m,
+                    los_rate=los.los_rate, bearing=bearing)
+
+        if self._mode is InterceptionMode.BRAKING and V_R <= prm.stop_speed_m_s:
+            self._mode = InterceptionMode.DONE
+        if self._mode in (InterceptionMode.BRAKING, InterceptionMode.DONE):
+            a = braking_acceleration(robot, alpha, prm.braking_decel_m_s2, lim, T)
+            return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
+
+        if self._mode is InterceptionMode.IPNG:
+            if V_R < V_B:
+                self._mode = InterceptionMode.TRACKING
+            else:
+                a, a_b = self._ipng(robot, los, alpha, T)
+                if self._tracking_feasible_next(robot, ball, a, alpha, T, lam_max):
+                    return self._out(a, alpha, robot, InterceptionDiagnostics(**diag, a_b=a_b))
+                self._mode, self._final_tracking = InterceptionMode.TRACKING, True  # t_S2
+
+        choice = track_interception_point(robot, ip, alpha, lim, prm.lambda_desired_rad_s,
+                                          lam_max, prm.overshoot_tol_m)
+        if self._at_interception_point(robot, ip, choice, bearing):  # t_S3
+            self._mode = InterceptionMode.BRAKING
+            a = braking_acceleration(robot, alpha, prm.braking_decel_m_s2, lim, T)
+            return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
+        if self.use_ipng and not self._final_tracking and V_R >= V_B:  # t_S1
+            a, a_b = self._ipng(robot, los, alpha, T)
+            if self._tracking_feasible_next(robot, ball, a, alpha, T, lam_max):
+                self._mode = InterceptionMode.IPNG
+                return self._out(a, alpha, robot, InterceptionDiagnostics(**diag, a_b=a_b))
+            self._final_tracking = True  # too close for IPNG already
+        return self._out(choice.a, alpha, robot, InterceptionDiagnostics(
+            **diag, lam=choice.lam, lambda_min=choice.lambda_min,
+            overshoot_inevitable=not choice.feasible))
+
+    # --- the work, delegated ------------------------------------------------------------------
+
+    def _orient(self, robot: RobotState, ball: BallState, T: float) -> tuple[float, float]:
+        """α from the torque controller (3.43) facing the ball, clipped to the angular share."""
+        try:
+            ref = face_point(robot.p, ball.p, ball.v - robot.v, ball.a - self._a_world_prev)
+        except ValueError:  # on the ball: hold the heading
+            ref = OrientationReference(theta_r=robot.theta)
+        alpha, self._orientation = orientation_torque(
+            self._orientation, robot.theta, ref, T, self.params.orientation)
+        return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), ref.theta_r
+
+    def _ipng(self, robot: RobotState, los: LineOfSight, alpha: float, T: float
+              ) -> tuple[Vector, float]:
+        """IPNG (4.16) in the robot frame, scaled into the limits, plus a_b along the LOS (4.20)."""
+        lim = self.limits
+        a_w = ipng_acceleration(los, self.params.navigation_constant)
+        a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
+        w_ang = lim.angular_wheels(alpha)
+        a = largest_fit(w_ang, lim.linear_wheels(a), lim.alpha_max_rad_s2) * a  # (3.4)
+        base = lim.wheel_accelerations(a, alpha)  # (4.17)
+        speeds = lim.J @ np.array([*robot.v_robot, robot.omega]) / lim.r_m
+        a_b = los_conditioning(base, robot.theta, los.theta_los, lim, speeds, T)
+        u = np.array([math.cos(los.theta_los), math.sin(los.theta_los)])
+        return np.asarray(a + a_b * (B(robot.theta).T @ u)), a_b  # (4.18)-(4.19)
+
+    def _tracking_feasible_next(self, robot: RobotState, ball: BallState, a: Vector,
+                                alpha: float, T: float, lam_max: float) -> bool:
+        """Would tracking find an admissible λ one step ahead, with `a` held for T? (t_S2)"""
+        prm = self.params
+        a_w = _world_of(a, robot.theta, robot.omega, robot.v)
+        nxt = RobotState(p=robot.p + robot.v * T + 0.5 * a_w * T**2, v=robot.v + a_w * T,
+                         theta=robot.theta + robot.omega * T + 0.5 * alpha * T**2,
+                         omega=robot.omega + alpha * T)
+        pb, vb = predict_ball(ball.p, ball.v, T, prm.ball)
+        ip = interception_point(pb, vb, ball_acceleration(vb, prm.ball), prm.d_i_m, nxt.p,
+                                prm.rest_speed_m_s)
+        return track_interception_point(nxt, ip, alpha, self.limits, prm.lambda_desired_rad_s,
+                                        lam_max, prm.overshoot_tol_m).feasible
+
+    def _at_interception_point(self, robot: RobotState, ip: InterceptionPoint,
+                               choice: TrackingChoice, bearing: float) -> bool:
+        """The conditions of 4.2.2 at I: position, velocity, acceleration, heading (δ_θ)."""
+        prm = self.params
+        return bool(
+            np.hypot(*(robot.p - ip.p_i)) <= prm.position_tol_m
+            and np.hypot(*(robot.v - ip.v_i)) <= prm.velocity_tol_m_s
+            and np.hypot(*(choice.a_world - ip.a_i)) <= prm.accel_tol_m_s2
+            and abs(wrap_angle(robot.theta - bearing)) <= prm.heading_tol_rad
+        )
+
+    def _out(self, a: Vector, alpha: float, robot: RobotState,
+             diagnostics: InterceptionDiagnostics) -> InterceptionCommand:
+        self._a_world_prev = _world_of(a, robot.theta, robot.omega, robot.v)
+        return InterceptionCommand(np.asarray(a, dtype=np.float64), alpha, self._mode, diagnostics)
