@@ -6,6 +6,7 @@
     mermaid-lite robot --team blue --id 1              one robot's four processes
     mermaid-lite node NAME --team blue --id 1          a single robot process
     mermaid-lite record --out DIR                      record a run (rerun + metrics)
+    mermaid-lite experiment stabilize --out DIR        a thesis experiment beside its numbers
 
 Exit codes: 0 success, 1 the run failed, 2 bad command line, configuration or scenario.
 """
@@ -128,6 +129,18 @@ def build_parser() -> argparse.ArgumentParser:
     _robot_options(node)
     _session_options(node)
 
+    experiment = commands.add_parser(
+        "experiment", help="rerun a thesis experiment beside its numbers",
+        description="Run every variant of a thesis experiment (laws, clocks, thesis or shaped "
+                    "commands) through real processes, print the thesis' figures and ours side "
+                    "by side (also DIR/results.md) and plot the responses (DIR/NAME.png).")
+    experiment.add_argument("name", choices=("stabilize", "track"),
+                            help="stabilize: section 7.1, Tables 1-2; track: section 7.3, Table 3")
+    experiment.add_argument("--out", type=Path, required=True, metavar="DIR",
+                            help="output directory (one sub-directory per run)")
+    experiment.add_argument("--seed", type=int, default=None,
+                            help="noise seed (default: the scenario's)")
+
     record = commands.add_parser(
         "record", help="record a run to rerun and metrics",
         description="Subscribe to a run, write DIR/recording.rrd, and DIR/metrics.json and "
@@ -196,6 +209,11 @@ def _dispatch(args: argparse.Namespace) -> int:
                          clock=args.clock or setup.scenario.clock,
                          seed=setup.scenario.seed if args.seed is None else args.seed,
                          expect=tuple(args.expect), cfg=cfg)
+    if args.command == "experiment":
+        from mermaid_lite.experiments import run_experiment
+
+        print(run_experiment(args.name, args.out, args.seed))
+        return 0
     address = RunAddress(args.run_id, args.connect)
     if args.command == "robot":
         from mermaid_lite.launcher import run_robot

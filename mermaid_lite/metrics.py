@@ -23,7 +23,7 @@ from primitives.kinematics import wrap_angle
 
 AXES = ("x", "y", "theta")
 DIGITS = 6
-SETTLE_FLOOR = 0.01  # m or rad
+SETTLE_FLOOR = 0.05  # m or rad: about what self-localisation resolves (sigma 4 cm fixes)
 
 
 def settling_time(
@@ -73,6 +73,7 @@ class RunMetrics:
     info: RunInfo
     times: list[float] = field(default_factory=list)
     poses: list[tuple[float, float, float]] = field(default_factory=list)
+    velocities: list[tuple[float, float, float]] = field(default_factory=list)  # world vx, vy, w
     targets: list[tuple[float, float, float, float]] = field(default_factory=list)  # p, v
     periods: list[float] = field(default_factory=list)
     wheel_speed_max: float = 0.0
@@ -92,10 +93,26 @@ class RunMetrics:
             if (robot.team, robot.id) == (team, rid):
                 self.times.append(message.t)
                 self.poses.append(robot.pose)
+                self.velocities.append(robot.velocity)
         target = next((o for o in message.obstacles if o.name == "target"), None)
         if target is not None:
             self.targets.append((*target.position, *target.velocity))
         self.collisions = message.collisions
+
+    def trajectory_csv(self) -> str:
+        """The task robot's ground truth per tick (velocity in the robot frame, as Figure 31)."""
+        header = "t_s,x_m,y_m,theta_rad,vx_robot_m_s,vy_robot_m_s,omega_rad_s"
+        if self.targets:
+            header += ",target_x_m,target_y_m,target_vx_m_s,target_vy_m_s"
+        rows = [header]
+        for i, (t, (x, y, theta), (vx, vy, omega)) in enumerate(
+                zip(self.times, self.poses, self.velocities)):
+            c, s = math.cos(theta), math.sin(theta)
+            values = [t, x, y, theta, c * vx + s * vy, -s * vx + c * vy, omega]
+            if self.targets:
+                values += list(self.targets[i])
+            rows.append(",".join(f"{v:.6g}" for v in values))
+        return "\n".join(rows) + "\n"
 
     def command(self, team: str, robot_id: int, message: Command) -> None:
         if (team, robot_id) == self.task_robot:

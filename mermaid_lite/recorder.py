@@ -2,8 +2,9 @@
 
 It subscribes to ground truth and to what the robots publish, feeds the rerun sink and the
 metrics, and after `end` waits for every process' final status (their invalid-message counts
-and wall-clock figures) before it writes `metrics.json` (simulated-time figures only) and
-`timing.json` (wall-clock figures).
+and wall-clock figures) before it writes `metrics.json` (simulated-time figures only),
+`trajectory.csv` (the task robot's ground truth per tick) and `timing.json` (wall-clock
+figures).
 """
 
 from __future__ import annotations
@@ -95,6 +96,7 @@ class _Recorder:
         invalid[NODE_ID] = dict(self.process.invalid)
         metrics = self.metrics.result(invalid)
         (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        (out_dir / "trajectory.csv").write_text(self.metrics.trajectory_csv())
         timing = {node: status.figures for node, status in sorted(self.finals.items())
                   if status.figures}
         (out_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")

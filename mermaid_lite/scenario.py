@@ -76,7 +76,7 @@ class StabilizeParams(_Section, kw_only=True):
     priority: Literal["none", "linear", "angular"] = "none"
     # "thesis": the laws as printed; "shaped": bounded by what the wheel limits let the robot
     # follow (primitives/shaping.py), which removes the overshoot the limits cause.
-    profile: Literal["thesis", "shaped"] = "thesis"
+    profile: Literal["thesis", "shaped"] = "shaped"
     # Shares of r * alpha_MAX for linear braking, angular braking and turning while moving.
     budget_shares: tuple[float, float, float] = (0.4, 0.3, 0.3)
     settle_band: Annotated[float, msgspec.Meta(gt=0.0, lt=1.0)] = 0.05  # Table 2: 5 %

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -197,7 +198,8 @@ class InterceptionParams:
     lambda_desired_rad_s, lambda_max_rad_s: the tracking pole λ1 = λ2 = λ wanted and its upper
       bound (None: 1/(10 T), section 3.2); the search of 4.2.6 moves λ within (0, λ_max].
     overshoot_tol_m: the largest crossing of a component's zero accepted as "no overshoot".
-    braking_decel_m_s2: K of (4.23).
+    braking_decel_m_s2: K of (4.23); None derives it from contact_speed_m_s (`braking_decel`).
+    contact_speed_m_s: the relative speed at which braking from I should meet the ball.
     position_tol_m, velocity_tol_m_s, accel_tol_m_s2, heading_tol_rad: "≅ 0" of the conditions
       at I (4.2.2, segment S-I, and condition 4 with δ_θ).
     rest_speed_m_s: below it the ball has no direction of motion (see the module docstring).
@@ -211,7 +213,8 @@ class InterceptionParams:
     lambda_desired_rad_s: float = 1.5
     lambda_max_rad_s: float | None = None
     overshoot_tol_m: float = 0.01
-    braking_decel_m_s2: float = 0.5
+    braking_decel_m_s2: float | None = None
+    contact_speed_m_s: float = 0.2
     position_tol_m: float = 0.03
     velocity_tol_m_s: float = 0.1
     accel_tol_m_s2: float = 0.5
@@ -219,12 +222,13 @@ class InterceptionParams:
     rest_speed_m_s: float = 0.05
     stop_speed_m_s: float = 0.01
     angular_share: float = 0.25
+    switch_margin: float = 0.2
     ball: BallModel = field(default_factory=BallModel)
     orientation: TorqueOrientationParams = field(default_factory=TorqueOrientationParams)
 
     def __post_init__(self) -> None:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
-                    "braking_decel_m_s2", "position_tol_m", "velocity_tol_m_s", "accel_tol_m_s2",
+                    "contact_speed_m_s", "position_tol_m", "velocity_tol_m_s", "accel_tol_m_s2",
                     "heading_tol_rad", "rest_speed_m_s", "stop_speed_m_s")
         for name in positive:
             value = getattr(self, name)
@@ -238,6 +242,10 @@ class InterceptionParams:
             raise ValueError(f"lambda_max must be > 0 rad/s, got {self.lambda_max_rad_s!r}")
         if not (math.isfinite(self.overshoot_tol_m) and self.overshoot_tol_m >= 0.0):
             raise ValueError(f"overshoot_tol_m must be >= 0, got {self.overshoot_tol_m!r}")
+        if self.braking_decel_m_s2 is not None and not self.braking_decel_m_s2 > 0.0:
+            raise ValueError(f"K must be > 0 m/s^2, got {self.braking_decel_m_s2!r}")
+        if not 0.0 <= self.switch_margin < 1.0:
+            raise ValueError(f"switch_margin must be in [0, 1), got {self.switch_margin!r}")
         if not 0.0 <= self.angular_share < 1.0:
             raise ValueError(f"angular_share must be in [0, 1), got {self.angular_share!r}")
 
@@ -250,6 +258,18 @@ class InterceptionParams:
                                      "ball": BallModel.from_config(ball)}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
+
+    @property
+    def braking_decel(self) -> float:
+        """K (m/s²) of (4.23): the parameter, or C_rr g + v_c² / (2 (d_i - R_f)).
+
+        From I the robot moves with the ball; braking at K the gap d_i - R_f closes at the
+        relative deceleration K - C_rr g, so the ball arrives at v_c = √(2 (K - C_rr g)(d_i - R_f)).
+        """
+        if self.braking_decel_m_s2 is not None:
+            return self.braking_decel_m_s2
+        gap = self.d_i_m - self.holding_distance_m
+        return self.ball.deceleration_m_s2 + self.contact_speed_m_s**2 / (2.0 * gap)
 
     def lambda_max(self, T: float) -> float:
         """λ_max (rad/s): the parameter, or 1/(10 T) for the measured T (section 3.2)."""
@@ -461,32 +481,39 @@ def overshoot_depth(e0: ArrayLike, e_dot0: ArrayLike, lam: float) -> Vector:
     return out
 
 
+def _depth(e0: float, e_dot0: float, lam: float) -> float:
+    """Scalar `overshoot_depth` (m)."""
+    u = e_dot0 + lam * e0
+    if not e0 * u < 0.0:
+        return 0.0
+    return abs(u / lam) * math.exp(-e_dot0 / u)
+
+
 def overshoot_free_lambda_min(e0: ArrayLike, e_dot0: ArrayLike, tol: float = 0.0) -> float:
     """The smallest λ (rad/s) for which no component crosses zero by more than tol (m).
 
     tol = 0: max over closing components of -ė(0)/e(0) (3.29)-(3.30), 0 if none closes. For
-    tol > 0 each closing component's depth decreases from ∞ (λ -> 0) to 0 (λ = -ė0/e0); the λ
-    where it equals tol is found by bisection.
+    tol > 0 each closing component's depth falls from ∞ (λ -> 0) to 0 (λ = -ė0/e0); the λ where
+    it equals tol is found by bisection, and the largest over components is returned.
     """
-    e, ed = np.atleast_1d(np.asarray(e0, dtype=np.float64)), np.atleast_1d(
-        np.asarray(e_dot0, dtype=np.float64))
+    e = np.atleast_1d(np.asarray(e0, dtype=np.float64))
+    ed = np.atleast_1d(np.asarray(e_dot0, dtype=np.float64))
     lam_min = 0.0
-    for ek, edk in zip(e, ed):
+    for ek, edk in zip(e.tolist(), ed.tolist()):
         if not ek * edk < 0.0:
             continue
-        hi = -edk / ek  # depth 0 from here on
+        hi = -edk / ek  # from here on the component does not cross (3.29)-(3.30)
         if tol > 0.0 and hi > lam_min:
-            lo = lam_min  # λ ≤ lam_min is already excluded by another component
-            if lo == 0.0 or overshoot_depth(ek, edk, lo)[0] > tol:
-                lo = lo if lo > 0.0 else hi * 1e-9
-                for _ in range(60):
+            lo = max(lam_min, 1e-9 * hi)
+            if _depth(ek, edk, lo) <= tol:
+                hi = lo
+            else:
+                for _ in range(48):
                     mid = 0.5 * (lo + hi)
-                    if overshoot_depth(ek, edk, mid)[0] > tol:
+                    if _depth(ek, edk, mid) > tol:
                         lo = mid
                     else:
                         hi = mid
-            else:
-                hi = lo
         lam_min = max(lam_min, hi)
     return lam_min
 
@@ -514,6 +541,7 @@ def track_interception_point(
     lambda_desired: float,
     lambda_max: float,
     overshoot_tol: float = 0.0,
+    headroom: float = 1.0,
 ) -> TrackingChoice:
     """(4.21) with p_g = p_i and the λ search of 4.2.6.
 
@@ -535,7 +563,7 @@ def track_interception_point(
     c0 = limits.linear_wheels(k0) + w_ang
     c1 = limits.linear_wheels(k1)
     c2 = limits.linear_wheels(k2)
-    lim = limits.alpha_max_rad_s2
+    lim = headroom * limits.alpha_max_rad_s2
 
     def a_of(lam: float) -> Vector:
         return np.asarray(k0 + lam * k1 + lam * lam * k2)
@@ -543,7 +571,8 @@ def track_interception_point(
     def peak(lam: float) -> float:
         return float(np.max(np.abs(c0 + lam * c1 + lam * lam * c2)))
 
-    lam_min = overshoot_free_lambda_min(e, e_dot, overshoot_tol)
+    frame = np.array([ip.direction, [-ip.direction[1], ip.direction[0]]])  # rows: along, across
+    lam_min = overshoot_free_lambda_min(frame @ e, frame @ e_dot, overshoot_tol)
     lo = max(lam_min, 1e-6 * lambda_max)  # λ > 0
     hi = lambda_max
     best: float | None = None
@@ -699,29 +728,42 @@ def min_intercept_time(
 # ------------------------------------------------------------------------------------------
 
 
+Avoidance = Callable[[RobotState, BallState, Vector, float], Vector]
+"""Ball avoidance of figure 12 / section 5.5: (robot, ball, desired p̈ (m/s², world), T) -> p̈."""
+
+
 class Interceptor:
     """The control selection of figure 16 (section 4.2.7) as a small state object.
 
     Configure in __init__, reset with `initialise`, decide with `step`, which is fast and does
     the work through the pure functions above. Modes, in order (mode="ipng"):
     - TRACKING while the robot is slower than the ball (V_R < V_B);
-    - IPNG (t_S1) while V_R ≥ V_B, back to TRACKING if V_R < V_B again;
+    - IPNG (t_S1) while V_R ≥ V_B, back to TRACKING if V_R < V_B again; IPNG is entered only
+      if tracking could still take over after one IPNG step;
     - TRACKING for good (t_S2) at the last step at which tracking still finds an overshoot-free
-      λ within the wheel limits: checked on the state predicted one step ahead;
+      λ within the wheel limits (less `switch_margin`), checked on the state predicted one step
+      ahead with the IPNG command;
     - BRAKING (t_S3) once the conditions of 4.2.2 hold at I, then DONE when stopped.
     mode="tracking" is the thesis' tracking-only baseline: TRACKING, BRAKING, DONE.
     The orientation follows λ(t), the bearing of the ball, throughout (condition 4).
+
+    `avoid`, if given, is the ball-avoidance block of figure 12 (section 5.5, (5.20)-(5.21)):
+    it maps the world acceleration of TRACKING and IPNG to a safe one (not in BRAKING, where the
+    ball must come in); the result is scaled back into the wheel limits, and the one-step
+    prediction of t_S2 uses it. Without it nothing keeps the robot off the ball on its way to I.
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
-                 mode: Literal["ipng", "tracking"] = "ipng") -> None:
+                 mode: Literal["ipng", "tracking"] = "ipng",
+                 avoid: Avoidance | None = None) -> None:
         if mode not in ("ipng", "tracking"):
             raise ValueError(f"mode must be 'ipng' or 'tracking', got {mode!r}")
-        if params.braking_decel_m_s2 > limits.guaranteed_linear_accel(params.angular_share):
+        if params.braking_decel > limits.guaranteed_linear_accel(params.angular_share):
             raise ValueError("K exceeds the linear acceleration the wheels guarantee")
         self.params = params
         self.limits = limits
         self.use_ipng = mode == "ipng"
+        self.avoid = avoid
         self._alpha_limit = limits.angular_accel_for_share(params.angular_share)
         self.initialise()
 
@@ -751,14 +793,14 @@ class Interceptor:
         if self._mode is InterceptionMode.BRAKING and V_R <= prm.stop_speed_m_s:
             self._mode = InterceptionMode.DONE
         if self._mode in (InterceptionMode.BRAKING, InterceptionMode.DONE):
-            a = braking_acceleration(robot, alpha, prm.braking_decel_m_s2, lim, T)
+            a = braking_acceleration(robot, alpha, prm.braking_decel, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
 
         if self._mode is InterceptionMode.IPNG:
             if V_R < V_B:
                 self._mode = InterceptionMode.TRACKING
             else:
-                a, a_b = self._ipng(robot, los, alpha, T)
+                a, a_b = self._ipng(robot, ball, los, alpha, T)
                 if self._tracking_feasible_next(robot, ball, a, alpha, T, lam_max):
                     return self._out(a, alpha, robot, InterceptionDiagnostics(**diag, a_b=a_b))
                 self._mode, self._final_tracking = InterceptionMode.TRACKING, True  # t_S2
@@ -767,15 +809,16 @@ class Interceptor:
                                           lam_max, prm.overshoot_tol_m)
         if self._at_interception_point(robot, ip, choice, bearing):  # t_S3
             self._mode = InterceptionMode.BRAKING
-            a = braking_acceleration(robot, alpha, prm.braking_decel_m_s2, lim, T)
+            a = braking_acceleration(robot, alpha, prm.braking_decel, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if self.use_ipng and not self._final_tracking and V_R >= V_B:  # t_S1
-            a, a_b = self._ipng(robot, los, alpha, T)
+            a, a_b = self._ipng(robot, ball, los, alpha, T)
             if self._tracking_feasible_next(robot, ball, a, alpha, T, lam_max):
                 self._mode = InterceptionMode.IPNG
                 return self._out(a, alpha, robot, InterceptionDiagnostics(**diag, a_b=a_b))
-            self._final_tracking = True  # too close for IPNG already
-        return self._out(choice.a, alpha, robot, InterceptionDiagnostics(
+            # Tracking could not take over after one IPNG step: stay, try again next tick.
+        a = self._avoided(robot, ball, choice.a, alpha, T)
+        return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, lam=choice.lam, lambda_min=choice.lambda_min,
             overshoot_inevitable=not choice.feasible))
 
@@ -791,8 +834,8 @@ class Interceptor:
             self._orientation, robot.theta, ref, T, self.params.orientation)
         return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), ref.theta_r
 
-    def _ipng(self, robot: RobotState, los: LineOfSight, alpha: float, T: float
-              ) -> tuple[Vector, float]:
+    def _ipng(self, robot: RobotState, ball: BallState, los: LineOfSight, alpha: float,
+              T: float) -> tuple[Vector, float]:
         """IPNG (4.16) in the robot frame, scaled into the limits, plus a_b along the LOS (4.20)."""
         lim = self.limits
         a_w = ipng_acceleration(los, self.params.navigation_constant)
@@ -803,7 +846,19 @@ class Interceptor:
         speeds = lim.J @ np.array([*robot.v_robot, robot.omega]) / lim.r_m
         a_b = los_conditioning(base, robot.theta, los.theta_los, lim, speeds, T)
         u = np.array([math.cos(los.theta_los), math.sin(los.theta_los)])
-        return np.asarray(a + a_b * (B(robot.theta).T @ u)), a_b  # (4.18)-(4.19)
+        a = a + a_b * (B(robot.theta).T @ u)  # (4.18)-(4.19)
+        return self._avoided(robot, ball, a, alpha, T), a_b
+
+    def _avoided(self, robot: RobotState, ball: BallState, a: Vector, alpha: float, T: float
+                 ) -> Vector:
+        """`a` (robot frame) through the ball avoidance, if any, back into the wheel limits."""
+        if self.avoid is None:
+            return a
+        a_w = self.avoid(robot, ball, _world_of(a, robot.theta, robot.omega, robot.v), T)
+        a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
+        lim = self.limits
+        return np.asarray(largest_fit(lim.angular_wheels(alpha), lim.linear_wheels(a),
+                                      lim.alpha_max_rad_s2) * a)
 
     def _tracking_feasible_next(self, robot: RobotState, ball: BallState, a: Vector,
                                 alpha: float, T: float, lam_max: float) -> bool:
@@ -817,7 +872,8 @@ class Interceptor:
         ip = interception_point(pb, vb, ball_acceleration(vb, prm.ball), prm.d_i_m, nxt.p,
                                 prm.rest_speed_m_s)
         return track_interception_point(nxt, ip, alpha, self.limits, prm.lambda_desired_rad_s,
-                                        lam_max, prm.overshoot_tol_m).feasible
+                                        lam_max, prm.overshoot_tol_m,
+                                        1.0 - prm.switch_margin).feasible
 
     def _at_interception_point(self, robot: RobotState, ip: InterceptionPoint,
                                choice: TrackingChoice, bearing: float) -> bool:
