@@ -148,6 +148,8 @@ class DribbleParams:
     goal_tolerance_m: within this distance of the goal (m) the ball has arrived and no force is
     asked for, until it is twice as far again: there the PD force is far below the rolling
     resistance it has to overcome, and its direction is set by noise.
+    direction_force_n: f sets the direction θ_f only when ‖f‖ exceeds this (N); a smaller f
+    (a ball coasting on its friction as planned) keeps the robot where it is, behind the ball.
     """
 
     design: DribbleDesign = DribbleDesign()
@@ -162,11 +164,13 @@ class DribbleParams:
     )
     friction_speed_m_s: float = 0.05
     goal_tolerance_m: float = 0.05
+    direction_force_n: float = 0.01
 
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
                      "recovery_distance_rad_s", "recovery_bearing_rad_s",
-                     "recovery_accel_max_m_s2", "friction_speed_m_s", "goal_tolerance_m"):
+                     "recovery_accel_max_m_s2", "friction_speed_m_s", "goal_tolerance_m",
+                     "direction_force_n"):
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
             raise ValueError("force_threshold_rad must be below pi")
@@ -292,32 +296,42 @@ def predicted_braking(e0: Vector, v0: Vector, lam: float) -> float:
     return float(np.max(-np.sum(a[moving] * v[moving], axis=1) / speed[moving]))
 
 
-def plan_fits(e0: Vector, v0: Vector, lam: float, limits: DribbleLimits) -> bool:
-    """Does the response from (e0, v0) with pole λ keep within v_max, a_max and C_rr g braking?"""
+def plan_fits(
+    e0: Vector, v0: Vector, lam: float, limits: DribbleLimits, share: float = 1.0
+) -> bool:
+    """Does the response from (e0, v0) with pole λ keep within share x (v_max, a_max, C_rr g)?
+
+    The last is the deceleration along the motion: the ball's friction may brake, the robot
+    cannot (it only pushes).
+    """
     v_peak, a_peak = predicted_peaks(e0, v0, lam)
     # A ball already faster than v_max cannot be helped at t = 0; the plan must not speed it up.
-    v_allowed = max(limits.v_max_m_s, float(np.linalg.norm(v0)))
-    return (v_peak <= v_allowed and a_peak <= limits.a_max_m_s2
-            and predicted_braking(e0, v0, lam) <= limits.brake_m_s2)
+    v_allowed = max(share * limits.v_max_m_s, float(np.linalg.norm(v0)))
+    return (v_peak <= v_allowed and a_peak <= share * limits.a_max_m_s2
+            and predicted_braking(e0, v0, lam) <= share * limits.brake_m_s2)
 
 
-def object_pole(e0: Vector, v0: Vector, limits: DribbleLimits, lambda_max: float) -> float:
-    """The largest λ ≤ λ_max (rad/s) whose response from (e0, v0) fits the limits (`plan_fits`).
+def object_pole(
+    e0: Vector, v0: Vector, limits: DribbleLimits, lambda_max: float, share: float = 1.0
+) -> float:
+    """The largest λ ≤ λ_max (rad/s) whose response from (e0, v0) fits (`plan_fits`).
 
-    A small λ always fits (the peaks tend to |v0|, 0 and 0), so halving λ from λ_max finds one,
-    and bisection refines the boundary to 0.1%.
+    The λ that fit need not form one interval (a fast ball closing in fits a small λ that will
+    overshoot and a larger one that brakes in time), so λ is scanned down from λ_max in steps
+    of 10% to the first that fits, and bisection refines it to 0.1%. A small λ always fits (the
+    peaks tend to |v0|, 0 and 0).
     """
     e0_, v0_ = np.asarray(e0, dtype=np.float64), np.asarray(v0, dtype=np.float64)
-    if plan_fits(e0_, v0_, lambda_max, limits):
-        return lambda_max
-    hi, lo = lambda_max, 0.5 * lambda_max
-    while not plan_fits(e0_, v0_, lo, limits):
-        hi, lo = lo, 0.5 * lo
+    hi, lo = lambda_max, lambda_max
+    while not plan_fits(e0_, v0_, lo, limits, share):
+        hi, lo = lo, 0.9 * lo
         if lo < 1e-6 * lambda_max:
             return lo
+    if lo == hi:
+        return lo
     while hi - lo > 1e-3 * lo:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if plan_fits(e0_, v0_, mid, limits) else (lo, mid)
+        lo, hi = (mid, hi) if plan_fits(e0_, v0_, mid, limits, share) else (lo, mid)
     return lo
 
 

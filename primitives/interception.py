@@ -222,7 +222,8 @@ class InterceptionParams:
     rest_speed_m_s: float = 0.05
     stop_speed_m_s: float = 0.01
     angular_share: float = 0.25
-    switch_margin: float = 0.2
+    switch_margin: float = 0.1
+    speed_hysteresis_m_s: float = 0.05
     ball: BallModel = field(default_factory=BallModel)
     orientation: TorqueOrientationParams = field(default_factory=TorqueOrientationParams)
 
@@ -244,6 +245,8 @@ class InterceptionParams:
             raise ValueError(f"overshoot_tol_m must be >= 0, got {self.overshoot_tol_m!r}")
         if self.braking_decel_m_s2 is not None and not self.braking_decel_m_s2 > 0.0:
             raise ValueError(f"K must be > 0 m/s^2, got {self.braking_decel_m_s2!r}")
+        if not (math.isfinite(self.speed_hysteresis_m_s) and self.speed_hysteresis_m_s >= 0.0):
+            raise ValueError(f"speed_hysteresis_m_s must be >= 0, got {self.speed_hysteresis_m_s!r}")
         if not 0.0 <= self.switch_margin < 1.0:
             raise ValueError(f"switch_margin must be in [0, 1), got {self.switch_margin!r}")
         if not 0.0 <= self.angular_share < 1.0:
@@ -571,8 +574,7 @@ def track_interception_point(
     def peak(lam: float) -> float:
         return float(np.max(np.abs(c0 + lam * c1 + lam * lam * c2)))
 
-    frame = np.array([ip.direction, [-ip.direction[1], ip.direction[0]]])  # rows: along, across
-    lam_min = overshoot_free_lambda_min(frame @ e, frame @ e_dot, overshoot_tol)
+    lam_min = overshoot_free_lambda_min(e, e_dot, overshoot_tol)  # world components (3.29)
     lo = max(lam_min, 1e-6 * lambda_max)  # λ > 0
     hi = lambda_max
     best: float | None = None
@@ -797,7 +799,7 @@ class Interceptor:
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
 
         if self._mode is InterceptionMode.IPNG:
-            if V_R < V_B:
+            if V_R < V_B - prm.speed_hysteresis_m_s:
                 self._mode = InterceptionMode.TRACKING
             else:
                 a, a_b = self._ipng(robot, ball, los, alpha, T)

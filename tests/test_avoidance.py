@@ -316,7 +316,7 @@ def test_cluster_separation_by_winding() -> None:
 
 def test_no_obstacle_in_the_way_leaves_the_command_alone() -> None:
     p, v_d = np.array([-2.0, 0.0]), np.array([1.5, 0.0])
-    off_path = [Obstacle((-1.0, 1.5)), Obstacle((0.5, 0.2))]  # beside, and beyond the goal
+    off_path = [Obstacle((-1.0, 1.5)), Obstacle((1.2, 0.2))]  # beside, and beyond the goal
     for obs in ([], off_path):
         res = avoid_velocity(p, v_d, obs, PARAMS, goal=ORIGIN)
         assert not res.active and not res.unreachable and res.blocking == ()

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 from mermaid_lite.config import RobotConfig
-from mermaid_lite.messages import RosterEntry
+from mermaid_lite.messages import ObstacleEstimate, RosterEntry
 from mermaid_lite.navigation.actions import GoToPosture, Hold, Status, TrackObject
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
-from mermaid_lite.scenario import StabilizeParams
-from primitives.kinematics import discrete_position_step
+from mermaid_lite.scenario import StabilizeParams, TrackParams
+from plant import drive
+from primitives.kinematics import discrete_position_step, wrap_angle
 
 
 def beliefs(t, pose):
@@ -96,3 +97,33 @@ def test_roster_entries_pick_their_behaviour():
     track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot)
     assert track.name == "track" and isinstance(track.update(b), TrackObject)
     assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot).name == "idle"
+
+
+def _object(t):
+    """Table 3's object: from (1, -1) at (1, 1) m/s, accelerating at (-0.025, -0.025) m/s^2."""
+    p = np.array([1.0, -1.0]) + np.array([1.0, 1.0]) * t - 0.0125 * t * t
+    v = np.array([1.0, 1.0]) - 0.025 * t
+    return (ObstacleEstimate(position=tuple(p), velocity=tuple(v), radius=0.25),)
+
+
+def _tracking_error(law, pose_noise_m):
+    action = TrackObject(np.array([1.0, -1.0]), TrackParams(law=law))
+    times, poses = drive(action, (0.0, 3.0, 0.0), 9.0, obstacles=_object, pose_noise_m=pose_noise_m)
+    o = _object(times[-1])[0]
+    behind = np.array(o.position) - np.array(o.velocity) / np.linalg.norm(o.velocity)
+    to_object = np.array(o.position) - poses[-1, :2]
+    facing = wrap_angle(np.arctan2(to_object[1], to_object[0]) - poses[-1, 2])
+    return float(np.linalg.norm(poses[-1, :2] - behind)), abs(facing)
+
+
+@pytest.mark.parametrize("law", ["continuous", "discrete"])
+def test_track_object_follows_table_3_facing_the_object(law):
+    error, facing = _tracking_error(law, 0.0)
+    assert error < 0.06 and facing < 0.03  # a / lambda^2 = 3.5 cm: no acceleration feed-forward
+
+
+def test_the_discrete_tracking_law_is_the_one_pose_noise_breaks():
+    """Section 7.3: (3.20) is dead-beat on the measured position; (3.16) is not."""
+    continuous, _ = _tracking_error("continuous", 0.005)
+    discrete, _ = _tracking_error("discrete", 0.005)
+    assert continuous < 0.06 < 0.2 < discrete

@@ -7,17 +7,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from actuators.driver import ActuatorDriver
-from mermaid_lite.config import RobotConfig
-from mermaid_lite.messages import Command
 from mermaid_lite.metrics import heading_error, overshoot, settling_time
 from mermaid_lite.navigation.actions import GoToPosture
-from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import StabilizeParams
-from primitives.kinematics import B, forward_kinematics, wheel_jacobian
+from plant import ROBOT, drive
 from primitives.shaping import braking_speed, motion_budget, shape_velocity
 
-ROBOT = RobotConfig()
 BUDGET = motion_budget(ROBOT.wheel_radius_m, ROBOT.wheel_distance_m, ROBOT.max_wheel_accel_rad_s2)
 
 
@@ -55,26 +50,12 @@ def test_small_commands_near_the_goal_are_untouched():
 
 
 def _table1(profile: str, law: str) -> tuple[dict, dict]:
-    """Table 1 on an ideal kinematic robot behind the real driver (wheels do what they're told)."""
-    J = wheel_jacobian(ROBOT.wheel_angles_rad, ROBOT.wheel_distance_m)
-    driver = ActuatorDriver(ROBOT, 0.01, 0.12)
     action = GoToPosture(np.zeros(3), StabilizeParams(law=law, profile=profile), ROBOT)
-    pose, times, poses = np.array([-2.0, 1.5, 3.14159]), [], []
-    for tick in range(1000):
-        t = tick * 0.01
-        if tick % 4 == 0:
-            c = action.step(Beliefs(t=t, pose=pose.copy(), velocity=np.zeros(3)), 0.04)
-            driver.command(Command(tick=tick, t=t, kind="velocity", value=tuple(c.value),
-                                   period_s=0.04, action="", behaviour=""), t)
-        u = forward_kinematics(J, ROBOT.wheel_radius_m, driver.step(t).speeds_rad_s)
-        for _ in range(10):
-            pose = pose + 0.001 * np.array([*(B(pose[2]) @ u[:2]), u[2]])
-        times.append(t + 0.01)
-        poses.append(pose)
-    error = np.array(poses)
+    times, poses = drive(action, (-2.0, 1.5, 3.14159), 10.0)
+    error = poses.copy()
     error[:, 2] = heading_error(error[:, 2])
     axes = ("x", "y", "theta")
-    return ({a: settling_time(np.array(times), error[:, i], 0.05) for i, a in enumerate(axes)},
+    return ({a: settling_time(times, error[:, i], 0.05) for i, a in enumerate(axes)},
             {a: overshoot(error[:, i]) for i, a in enumerate(axes)})
 
 
