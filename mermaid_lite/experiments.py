@@ -63,6 +63,17 @@ def _stat(key: str, stat: str, header: str, scale: float = 1.0, digits: int = 3)
     return Column(header, lambda m: _fmt((m.get(key) or {}).get(stat), digits, scale))
 
 
+# The thesis' figures 31 and 34: position and robot-frame velocity against time.
+POSE_AND_VELOCITY = (("x_m", "x (m)"), ("y_m", "y (m)"), ("theta_rad", "theta (rad)"),
+                     ("vx_robot_m_s", "vx robot frame (m/s)"),
+                     ("vy_robot_m_s", "vy robot frame (m/s)"), ("omega_rad_s", "omega (rad/s)"))
+
+
+def _period(digits: int) -> Column:
+    return Column("T (ms)", lambda m: f"{m['control_period_ms']['mean']:.0f} +- "
+                                      f"{m['control_period_ms']['std']:.{digits}f}")
+
+
 STABILIZE_VARIANTS = tuple(
     Variant(f"{profile} {law}, {clock}", clock,
             (f"stabilize.profile={profile}", f"stabilize.law={law}",
@@ -78,17 +89,14 @@ EXPERIMENTS: dict[str, Experiment] = {
         variants=STABILIZE_VARIANTS,
         columns=(_settle("x"), _settle("y"), _settle("theta"), _over("x"), _over("y"),
                  _over("theta"),
-                 Column("T (ms)", lambda m: f"{m['control_period_ms']['mean']:.0f} +- "
-                                            f"{m['control_period_ms']['std']:.0f}"),
+                 _period(0),
                  Column("max wheel accel (rad/s^2)", lambda m: _fmt(m["wheel_accel_max_rad_s2"], 1))),
         thesis=(
             ("thesis: Webots, discrete (3.12)", ("4.77", "5.01", "4.89", "-", "-", "-", "45 +- 13", "22")),
             ("thesis: real robot, discrete (3.12)", ("5.80", "6.67", "3.33", "-", "~30 %", "-", "45 +- 13", "22")),
             ("thesis: real robot, continuous (3.2)", ("9.07", "8.94", "4.28", "-", "-", "-", "45 +- 13", "22")),
         ),
-        plots=(("x_m", "x (m)"), ("y_m", "y (m)"), ("theta_rad", "theta (rad)"),
-               ("vx_robot_m_s", "vx robot frame (m/s)"), ("vy_robot_m_s", "vy robot frame (m/s)"),
-               ("omega_rad_s", "omega (rad/s)")),
+        plots=POSE_AND_VELOCITY,
         note="Start (-2, 1.5, pi) at rest, goal 0; position poles -1.4 rad/s, orientation pole "
              "z = 0.89; wheel limits 30 rad/s, 22 rad/s^2. Settling: 5 % of the initial error. "
              "'thesis' runs the printed laws; 'shaped' bounds them by what the wheels can follow "
@@ -106,15 +114,12 @@ EXPERIMENTS: dict[str, Experiment] = {
                  _stat("relative_angle_rad", "mean", "theta_o mean abs (rad)"),
                  _stat("relative_angle_rad", "max", "theta_o max abs (rad)"),
                  Column("collisions", lambda m: str(m["collisions"])),
-                 Column("T (ms)", lambda m: f"{m['control_period_ms']['mean']:.0f} +- "
-                                            f"{m['control_period_ms']['std']:.1f}")),
+                 _period(1)),
         thesis=(
             ("thesis: Webots, continuous (3.16)", ("~5", "small", "-", "~0", "-", "-", "40 +- 1.5")),
             ("thesis: Webots, discrete (3.20)", ("oscillates", "-", "-", "-", "-", "-", "40 +- 1.5")),
         ),
-        plots=(("x_m", "x (m)"), ("y_m", "y (m)"), ("theta_rad", "theta (rad)"),
-               ("vx_robot_m_s", "vx robot frame (m/s)"), ("vy_robot_m_s", "vy robot frame (m/s)"),
-               ("omega_rad_s", "omega (rad/s)")),
+        plots=POSE_AND_VELOCITY,
         note="Keep 1 m behind an object starting at (1, -1) with velocity (1, 1) m/s and "
              "acceleration (-0.025, -0.025) m/s^2, facing it, from (0, 3, 0) at rest; "
              "lambda1 = lambda2 = 1. The object is a kinematic cylinder that the robot perceives "

@@ -84,8 +84,10 @@ from primitives.orientation import (
 )
 
 G = 9.81  # m/s², as in (4.2)
-_F_EPS_N = 1e-9  # below this required force (N) there is no direction: θ_f keeps its last value
-_BRAKE_GRID = np.linspace(0.0, 12.0, 97)  # samples of λt for the predicted braking
+_PLAN_SHARE = 0.9  # a new pole plan uses this share of each limit (`Dribbler._place_pole`)
+_PLAN_GRID = np.linspace(0.0, 12.0, 97)  # samples of λt for `predicted_pull`
+_PULL_TOL = 0.01  # a planned force may turn back by 1% of the friction deceleration (rounding)
+_LAMBDA_FLOOR = 1e-3  # `object_pole` searches λ down to this share of λ_max
 
 
 # ---------------------------------------------------------------------------------------------
@@ -282,33 +284,45 @@ def predicted_peaks(e0: Vector, v0: Vector, lam: float) -> tuple[float, float]:
     return _peak_norm(v0, -lam * c, lam), _peak_norm(-lam * (v0 + c), lam * lam * c, lam)
 
 
-def predicted_braking(e0: Vector, v0: Vector, lam: float) -> float:
-    """max over t ≥ 0 of the deceleration along the motion, -ë·ė/|ė| (m/s²), sampled in λt."""
-    t = _BRAKE_GRID[:, None] / lam
+def predicted_pull(e0: Vector, v0: Vector, lam: float, brake: float) -> float:
+    """How far the planned force reverses: max over t ≥ 0 of -u(t)·û(0)/m_b (m/s²), on a grid.
+
+    u(t)/m_b = ë(t) + brake ė/|ė| is the force the response needs (4.25) with the ball's
+    friction deceleration `brake` (C_rr g) compensated, û(0) its initial direction. The robot
+    can only push, from one side: a plan whose force turns back (> 0 here) would send it round
+    the ball, so the ball's own friction must do all the braking the plan asks for. ≤ 0 when the
+    force never reverses; 0 if no force is needed.
+    """
+    t = _PLAN_GRID[:, None] / lam
     c = v0 + lam * e0
     decay = np.exp(-lam * t)
     v = (v0 - lam * c * t) * decay
     a = (-lam * (v0 + c) + lam * lam * c * t) * decay
-    speed = np.linalg.norm(v, axis=1)
-    moving = speed > 1e-12
-    if not moving.any():
+    speed = np.linalg.norm(v, axis=1, keepdims=True)
+    # Friction has no direction on a ball at rest (static friction opposes the push).
+    u = a + brake * np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-6)
+    n0 = float(np.linalg.norm(u[0]))
+    if n0 == 0.0:
         return 0.0
-    return float(np.max(-np.sum(a[moving] * v[moving], axis=1) / speed[moving]))
+    return float(np.max(-(u @ u[0]) / n0))
 
 
 def plan_fits(
-    e0: Vector, v0: Vector, lam: float, limits: DribbleLimits, share: float = 1.0
+    e0: Vector, v0: Vector, lam: float, limits: DribbleLimits, share: float = 1.0,
+    push_only: bool = True,
 ) -> bool:
-    """Does the response from (e0, v0) with pole λ keep within share x (v_max, a_max, C_rr g)?
+    """Does the response from (e0, v0) with pole λ keep within share x (v_max, a_max), pushing?
 
-    The last is the deceleration along the motion: the ball's friction may brake, the robot
-    cannot (it only pushes).
+    Pushing: the force does not reverse (`predicted_pull` within 1% of C_rr g) with only
+    share x C_rr g of friction to brake.
     """
     v_peak, a_peak = predicted_peaks(e0, v0, lam)
     # A ball already faster than v_max cannot be helped at t = 0; the plan must not speed it up.
     v_allowed = max(share * limits.v_max_m_s, float(np.linalg.norm(v0)))
-    return (v_peak <= v_allowed and a_peak <= share * limits.a_max_m_s2
-            and predicted_braking(e0, v0, lam) <= share * limits.brake_m_s2)
+    if not (v_peak <= v_allowed and a_peak <= share * limits.a_max_m_s2):
+        return False
+    brake = share * limits.brake_m_s2
+    return not push_only or predicted_pull(e0, v0, lam, brake) <= _PULL_TOL * brake
 
 
 def object_pole(
@@ -318,20 +332,24 @@ def object_pole(
 
     The λ that fit need not form one interval (a fast ball closing in fits a small λ that will
     overshoot and a larger one that brakes in time), so λ is scanned down from λ_max in steps
-    of 10% to the first that fits, and bisection refines it to 0.1%. A small λ always fits (the
-    peaks tend to |v0|, 0 and 0).
+    of 10% to the first that fits, and bisection refines it to 0.1%. A small λ fits the speed
+    and acceleration (their peaks tend to |v0| and 0); if no λ down to λ_max/1000 also pushes
+    only (a ball too fast to stop on its friction before the goal), the push condition is
+    dropped: the ball will overshoot and the robot will have to go round it.
     """
     e0_, v0_ = np.asarray(e0, dtype=np.float64), np.asarray(v0, dtype=np.float64)
-    hi, lo = lambda_max, lambda_max
-    while not plan_fits(e0_, v0_, lo, limits, share):
-        hi, lo = lo, 0.9 * lo
-        if lo < 1e-6 * lambda_max:
+    for push_only in (True, False):
+        def fits(lam: float) -> bool:
+            return plan_fits(e0_, v0_, lam, limits, share, push_only)  # noqa: B023
+
+        hi = lo = lambda_max
+        while not fits(lo) and lo >= _LAMBDA_FLOOR * lambda_max:
+            hi, lo = lo, 0.9 * lo
+        if fits(lo):
+            while hi - lo > 1e-3 * lo:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if fits(mid) else (lo, mid)
             return lo
-    if lo == hi:
-        return lo
-    while hi - lo > 1e-3 * lo:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if plan_fits(e0_, v0_, mid, limits, share) else (lo, mid)
     return lo
 
 
@@ -646,11 +664,27 @@ class Dribbler:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the orbit reference, the orientation loop's memory, θ_f and the arrival."""
+        """Forget the pole, the orbit reference, the orientation loop's memory, θ_f, arrival."""
         self._orbit: OrbitReference | None = None
         self._orientation = TorqueOrientationState()
         self._theta_f: float | None = None
         self._arrived = False
+        self._lam: float | None = None
+
+    def _place_pole(self, e: Vector, v_b: Vector) -> float:
+        """λ for this step: planned within a share of the limits, kept while within them all.
+
+        Always taking the largest λ that fits would keep the ball on the limits' boundary, where
+        any disturbance (a closed gate, a ZOH step) crosses it. So a new plan uses
+        _PLAN_SHARE of each limit, is raised when such a plan allows a larger λ, and is kept
+        otherwise as long as the whole limits hold.
+        """
+        lam_max = self._params.lambda_max_rad_s
+        planned = object_pole(e, v_b, self.limits, lam_max, _PLAN_SHARE)
+        if (self._lam is None or planned > self._lam
+                or not plan_fits(e, v_b, self._lam, self.limits)):
+            self._lam = planned
+        return self._lam
 
     def step(
         self, robot_state: RobotState, ball_state: BallState, goal: Vector, T: float
@@ -666,16 +700,14 @@ class Dribbler:
         theta, omega = float(pose[2]), float(vel[2])
 
         # Object controller (4.25)-(4.28), silent once the ball has arrived (with hysteresis).
-        lam = object_pole(p_b - p_g, v_b, self.limits, p.lambda_max_rad_s)
+        lam = self._place_pole(p_b - p_g, v_b)
         to_goal = float(np.linalg.norm(p_b - p_g))
         self._arrived = to_goal <= (2.0 if self._arrived else 1.0) * p.goal_tolerance_m
         f = (np.zeros(2) if self._arrived
              else object_force(p_b, v_b, p_g, lam, ball, p.friction_speed_m_s))
         F = float(np.linalg.norm(f))
-        if F > _F_EPS_N:
-            self._theta_f = math.atan2(f[1], f[0])
-        elif self._theta_f is None:
-            self._theta_f = theta
+        if F > p.direction_force_n or self._theta_f is None:
+            self._theta_f = math.atan2(f[1], f[0]) if F > 0.0 else theta
         theta_f = self._theta_f
 
         # Ball-centred frame (section 4.3.3) and the gate (4.50).
@@ -683,7 +715,11 @@ class Dribbler:
         q_dot = np.array([vel[0] - v_b[0], vel[1] - v_b[1], omega])
         err = constraint_errors(q, q_dot, self._R_f)
         bearing = math.atan2(-q[1], -q[0])
-        push = F > _F_EPS_N and push_enabled(theta, bearing, theta_f, err.distance_m, p)
+        # (4.47) pushes with F = ‖f‖; the robot can give only the part of f along its push
+        # direction (to the ball): ‖f‖ cos δ, δ ≤ T_f, once the gate is open, and no pull when
+        # f points back at it (a coasting ball asking for a little more braking than friction).
+        F_push = max(0.0, float(f @ (-q[:2])) / math.hypot(q[0], q[1]))
+        push = F_push > 0.0 and push_enabled(theta, bearing, theta_f, err.distance_m, p)
 
         # θ̈_r: the torque law (3.43) following the orbit reference towards θ_f.
         if self._orbit is None:
@@ -704,7 +740,7 @@ class Dribbler:
             rolling = min(1.0, float(np.linalg.norm(v_b)) / p.friction_speed_m_s)
             f_r = friction_estimate(v_b, f / F, ball, p.friction_speed_m_s)
             a_b = rolling * f_r / ball.mass_kg
-            push_n = max(F - (1.0 - rolling) * float(np.linalg.norm(f_r)), 0.0)
+            push_n = max(F_push - (1.0 - rolling) * float(np.linalg.norm(f_r)), 0.0)
         else:
             a_b, push_n = ball_acceleration_estimate(v_b, ball, T), 0.0
         parts = control_parts(ControlInputs(q, q_dot, vel[:2], a_b, theta_ddot, push_n),

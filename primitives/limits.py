@@ -18,7 +18,7 @@ bounded by -α_MAX: the gain is min over wheels of (±α_MAX - φ̈_i)/φ̈_i^b,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,6 +38,7 @@ class WheelLimits:
     r_m: float
     alpha_max_rad_s2: float
     omega_max_rad_s: float
+    best_gain: float = field(init=False, repr=False)  # see `_best_gain`, computed once
 
     def __post_init__(self) -> None:
         J = np.asarray(self.J, dtype=np.float64)
@@ -48,6 +49,7 @@ class WheelLimits:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         object.__setattr__(self, "J", J)
+        object.__setattr__(self, "best_gain", _best_gain(J))
 
     @classmethod
     def from_robot(cls, robot: RobotConfig) -> WheelLimits:
@@ -105,11 +107,11 @@ class WheelLimits:
 
     def best_linear_accel(self) -> float:
         """Upper bound a_max (m/s²) of |a| over all directions and all α (see `_best_gain`)."""
-        return self.alpha_max_rad_s2 * self.r_m * _best_gain(self.J)
+        return self.alpha_max_rad_s2 * self.r_m * self.best_gain
 
     def best_linear_speed(self) -> float:
         """Upper bound v_max (m/s) of |v| over all directions and all ω (see `_best_gain`)."""
-        return self.omega_max_rad_s * self.r_m * _best_gain(self.J)
+        return self.omega_max_rad_s * self.r_m * self.best_gain
 
 
 def _best_gain(J: Matrix) -> float:

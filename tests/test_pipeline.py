@@ -160,3 +160,42 @@ def _running(process: psutil.Process) -> bool:
         return process.status() != psutil.STATUS_ZOMBIE
     except psutil.NoSuchProcess:
         return False
+
+
+def test_the_driver_brakes_when_navigation_freezes_and_resumes_after(tmp_path):
+    """Realtime: SIGSTOP navigation mid-drive; the actuator's watchdog brakes within the limits."""
+    out = tmp_path / "watchdog"
+    launcher = start_mermaid("scenario", "run", str(SCENARIOS / "stabilize_table1.toml"),
+                             "--out", str(out), "--clock", "realtime", "--set", "duration_s=30.0")
+    wheels: list[tuple[bool, list[float]]] = []
+    try:
+        run = wait_for(lambda: _read_json(out / "run.json"), 60, "run.json")
+        keys = Keys(run["run_id"])
+        with zenoh.open(session_config(connect=run["endpoint"])) as session:
+            def take(sample):
+                message = msgpack.unpackb(sample.payload.to_bytes())
+                wheels.append((message["watchdog"], message["speeds_rad_s"]))
+
+            sub = session.declare_subscriber(keys.robot("blue", 1, "wheels"), take)
+            wait_for(lambda: wheels and max(map(abs, wheels[-1][1])) > 5.0, 120, "the robot driving")
+            navigation = next(p for p in processes_of_run(run["run_id"])
+                              if "navigation" in p.cmdline())
+            navigation.suspend()
+            frozen_at = len(wheels)
+            wait_for(lambda: any(w for w, _ in wheels[frozen_at:]), 5, "the watchdog")
+            wait_for(lambda: wheels[-1][0] and max(map(abs, wheels[-1][1])) < 1e-6, 5, "a stop")
+            braking = [s for w, s in wheels[frozen_at:] if w]
+            navigation.resume()
+            resumed_at = len(wheels)
+            wait_for(lambda: any(not w for w, _ in wheels[resumed_at:]), 10, "commands again")
+            sub.undeclare()
+        launcher.send_signal(signal.SIGTERM)
+        launcher.wait(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    assert len(braking) > 5
+    step_limit = 22.0 * 0.01 * (1 + 1e-6)  # rad/s per 10 ms driver period
+    for before, after in zip(braking, braking[1:]):
+        assert max(abs(a - b) for a, b in zip(before, after)) <= step_limit
+        assert all(abs(a) <= abs(b) + 1e-9 for a, b in zip(after, before))  # monotonic
