@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mermaid_lite.config import NoiseConfig, RobotConfig
+from mermaid_lite.estimation import kalman_update, moment_match, switching_matrix
 from mermaid_lite.messages import Fix, Odometry
 from primitives.kinematics import (
     B,
@@ -133,26 +134,15 @@ class _Ekf:
 
     def update(self, z: Array, R: Array) -> float:
         """Kalman update with a pose fix z ~ N(pose, R); returns the fix's log-likelihood."""
-        nu = _difference(z, self.x[_POSE])
-        S = self.P[_POSE, _POSE] + R
-        S_inv = np.linalg.inv(S)
-        K = self.P @ _H.T @ S_inv
-        self.x += K @ nu
+        self.x, self.P, _, log_likelihood = kalman_update(self.x, self.P, _H, z, R, _difference)
         self.x[2] = wrap_angle(self.x[2])
-        I_KH = np.eye(_N) - K @ _H
-        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
-        return float(-0.5 * (nu @ S_inv @ nu + np.log(np.linalg.det(2.0 * math.pi * S))))
+        return log_likelihood
 
 
 def _combine(weights: Array, filters: list[_Ekf]) -> tuple[Array, Array]:
     """Moment-matched mixture of the filters' Gaussians (headings averaged as differences)."""
-    ref = filters[0].x
-    x = ref + sum(w * _difference(f.x, ref) for w, f in zip(weights, filters))
+    x, P = moment_match(weights, [f.x for f in filters], [f.P for f in filters], _difference)
     x[2] = wrap_angle(x[2])
-    P = np.zeros((_N, _N))
-    for w, f in zip(weights, filters):
-        d = _difference(f.x, x)
-        P += w * (f.P + np.outer(d, d))
     return x, P
 
 
@@ -259,16 +249,10 @@ class PoseEstimator:
         self._mu = posterior / posterior.sum()
         # Mix for the next interval (assumed as long as this one): filter j starts from the
         # mixture of all filters given that mode j holds at its end.
-        p = _transitions(fix.t - self._t_fix)
+        p = switching_matrix(GRIP_TO_SLIP_PER_S, SLIP_TO_GRIP_PER_S, fix.t - self._t_fix)
         self._prior = p.T @ self._mu
         mixed = [_combine(p[:, j] * self._mu / self._prior[j], self._filters) for j in range(2)]
         for f, (x, P) in zip(self._filters, mixed):
             f.x, f.P = x, P
         self._t_fix = fix.t
 
-
-def _transitions(dt: float) -> Array:
-    """Mode transition matrix p[i, j] = P(mode j at the end of dt | mode i at its start)."""
-    a = 1.0 - math.exp(-GRIP_TO_SLIP_PER_S * dt)
-    b = 1.0 - math.exp(-SLIP_TO_GRIP_PER_S * dt)
-    return np.array([[1.0 - a, a], [b, 1.0 - b]])

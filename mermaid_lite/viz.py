@@ -3,7 +3,7 @@
 Entity layout (timeline `sim_time`, seconds):
 - `field/...`: lines and goals (static);
 - `world/robots/<team>_<id>` footprint and heading, `world/ball`, `world/obstacles`: ground truth;
-- `world/trails/<name>`: one new segment per tick (shown with an unbounded time range);
+- `world/trails/<name>`: one new segment per 50 ms (shown with an unbounded time range);
 - `estimate/<team>_<id>/...`: what the robot believes (localisation pose, perceived ball);
 - `plots/<team>_<id>/...`: wheel speeds (applied and set-point), commands, control period.
 """
@@ -21,6 +21,10 @@ from mermaid_lite.config import FieldConfig
 from mermaid_lite.messages import Command, Percept, Pose, RunInfo, Truth, Wheels
 
 TIMELINE = "sim_time"
+COMMAND_SERIES = {"velocity": ["vx (m/s)", "vy (m/s)", "omega (rad/s)"],
+                  "acceleration": ["ax (m/s^2)", "ay (m/s^2)", "alpha (rad/s^2)"]}
+TRAIL_PERIOD_S = 0.05  # one trail segment per 50 ms
+ESTIMATE_PERIOD_S = 0.04  # robot beliefs at the navigation rate
 TEAM_COLOURS = {"blue": (40, 110, 255), "yellow": (250, 210, 0)}
 BALL_COLOUR = (255, 120, 0)
 OBSTACLE_COLOUR = (30, 30, 30)
@@ -57,12 +61,14 @@ def field_lines(field: FieldConfig) -> list[list[tuple[float, float]]]:
     return lines
 
 
-def footprint(pose: tuple[float, float, float], apothem: float) -> list[tuple[float, float]]:
-    """Closed hexagon of the chassis (a flat face at the robot's +x), world frame."""
+def footprint(pose: tuple[float, float, float], apothem: float) -> list[list[tuple[float, float]]]:
+    """Closed hexagon of the chassis (a flat face at the robot's +x) and a heading line, world frame."""
     x, y, theta = pose
     radius = apothem / math.cos(math.pi / 6)
     corners = [theta + math.pi / 6 + k * math.pi / 3 for k in range(7)]
-    return [(x + radius * math.cos(a), y + radius * math.sin(a)) for a in corners]
+    hexagon = [(x + radius * math.cos(a), y + radius * math.sin(a)) for a in corners]
+    heading = [(x, y), (x + 2 * apothem * math.cos(theta), y + 2 * apothem * math.sin(theta))]
+    return [hexagon, heading]
 
 
 def blueprint(info: RunInfo) -> rrb.Blueprint:
@@ -101,16 +107,36 @@ class RerunSink:
             sinks.append(viewer)
         self.stream.set_sinks(*sinks, default_blueprint=blueprint(info))
         self._last: dict[str, tuple[float, float]] = {}
-        self._log_field()
+        self._logged_at: dict[str, float] = {}
+        self._log_static()
 
-    def _log_field(self) -> None:
+    def _log_static(self) -> None:
         self.stream.log("field/lines", rr.LineStrips2D(field_lines(self.info.field),
                                                        colors=LINE_COLOUR, radii=0.03), static=True)
+        wheels = [f"wheel {i + 1}" for i in range(self.info.robot.n_wheels)]
+        for robot in self.info.robots:
+            name = robot_name(robot.team, robot.id)
+            for kind in ("applied", "setpoint"):
+                self.stream.log(f"plots/{name}/wheels/{kind}", rr.SeriesLines(
+                    names=[f"{w} {kind}" for w in wheels]), static=True)
+            for kind, names in COMMAND_SERIES.items():
+                self.stream.log(f"plots/{name}/command/{kind}", rr.SeriesLines(names=names),
+                                static=True)
+
+    def _due(self, path: str, t: float, period: float) -> bool:
+        """Whether `path` was last logged at least `period` ago (decimation)."""
+        if t < self._logged_at.get(path, -math.inf) + period - 1e-9:
+            return False
+        self._logged_at[path] = t
+        return True
 
     def _at(self, t: float) -> None:
         self.stream.set_time(TIMELINE, duration=t)
 
-    def _trail(self, name: str, point: tuple[float, float], colour: tuple[int, int, int]) -> None:
+    def _trail(self, name: str, t: float, point: tuple[float, float],
+               colour: tuple[int, int, int]) -> None:
+        if not self._due(f"world/trails/{name}", t, TRAIL_PERIOD_S):
+            return
         last = self._last.get(name)
         self._last[name] = point
         if last is not None and last != point:
@@ -123,34 +149,34 @@ class RerunSink:
         for robot in message.robots:
             name = robot_name(robot.team, robot.id)
             colour = TEAM_COLOURS.get(robot.team, (200, 200, 200))
-            x, y, theta = robot.pose
             self.stream.log(f"world/robots/{name}", rr.LineStrips2D(
-                [footprint(robot.pose, apothem)], colors=colour, radii=0.02, labels=name))
-            self.stream.log(f"world/robots/{name}/heading", rr.Arrows2D(
-                origins=[(x, y)], vectors=[(0.4 * math.cos(theta), 0.4 * math.sin(theta))],
-                colors=colour))
-            self._trail(name, (x, y), colour)
-            for i, speed in enumerate(robot.wheel_speeds_rad_s):
-                self.stream.log(f"plots/{name}/wheels/applied/{i + 1}", rr.Scalars(speed))
+                footprint(robot.pose, apothem), colors=colour, radii=0.02, labels=[name, ""]))
+            self._trail(name, message.t, robot.pose[:2], colour)
+            self.stream.log(f"plots/{name}/wheels/applied", rr.Scalars(robot.wheel_speeds_rad_s))
         if message.ball is not None:
             self.stream.log("world/ball", rr.Points2D([message.ball.position],
                                                       radii=message.ball.radius, colors=BALL_COLOUR))
-            self._trail("ball", message.ball.position, BALL_COLOUR)
+            self._trail("ball", message.t, message.ball.position, BALL_COLOUR)
         if message.obstacles:
             self.stream.log("world/obstacles", rr.Points2D(
                 [o.position for o in message.obstacles],
                 radii=[o.radius for o in message.obstacles], colors=OBSTACLE_COLOUR))
 
     def pose(self, team: str, robot_id: int, message: Pose) -> None:
+        path = f"estimate/{robot_name(team, robot_id)}/pose"
+        if not self._due(path, message.t, ESTIMATE_PERIOD_S):
+            return
         self._at(message.t)
         x, y, theta = message.pose
-        self.stream.log(f"estimate/{robot_name(team, robot_id)}/pose", rr.Arrows2D(
+        self.stream.log(path, rr.Arrows2D(
             origins=[(x, y)], vectors=[(0.3 * math.cos(theta), 0.3 * math.sin(theta))],
             colors=ESTIMATE_COLOUR))
 
     def percept(self, team: str, robot_id: int, message: Percept) -> None:
-        self._at(message.t)
         path = f"estimate/{robot_name(team, robot_id)}"
+        if not self._due(path, message.t, ESTIMATE_PERIOD_S):
+            return
+        self._at(message.t)
         if message.ball is not None:
             self.stream.log(f"{path}/ball", rr.Points2D([message.ball.position], radii=0.05,
                                                         colors=ESTIMATE_COLOUR))
@@ -161,16 +187,13 @@ class RerunSink:
     def command(self, team: str, robot_id: int, message: Command) -> None:
         self._at(message.t)
         name = robot_name(team, robot_id)
-        labels = ("vx", "vy", "omega") if message.kind == "velocity" else ("ax", "ay", "alpha")
-        for label, value in zip(labels, message.value):
-            self.stream.log(f"plots/{name}/command/{label}", rr.Scalars(value))
+        self.stream.log(f"plots/{name}/command/{message.kind}", rr.Scalars(message.value))
         self.stream.log(f"plots/{name}/period/T", rr.Scalars(1e3 * message.period_s))
 
     def wheels(self, team: str, robot_id: int, message: Wheels) -> None:
         self._at(message.t)
-        name = robot_name(team, robot_id)
-        for i, speed in enumerate(message.speeds_rad_s):
-            self.stream.log(f"plots/{name}/wheels/setpoint/{i + 1}", rr.Scalars(speed))
+        self.stream.log(f"plots/{robot_name(team, robot_id)}/wheels/setpoint",
+                        rr.Scalars(message.speeds_rad_s))
 
     def close(self) -> None:
         self.stream.flush()

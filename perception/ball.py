@@ -21,8 +21,8 @@ Output: BallState at any requested t (predicted between frames): position, veloc
 acceleration (the expected friction deceleration), position sigma and the age of the last
 detection; None before the first detection and once LOST_AFTER_S has passed without one.
 
-The helpers `to_world`, `constant_velocity`, `innovation`, `kalman_update` and
-`log_likelihood` are shared with perception/obstacles.py.
+`to_world`, `constant_velocity` and `H_POSITION` (the measurement matrix of a position seen in
+[p, v]) are shared with perception/obstacles.py; the Kalman update is mermaid_lite.estimation's.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mermaid_lite.config import BallConfig, NoiseConfig
+from mermaid_lite.estimation import innovation, kalman_update
 from primitives.kinematics import B
 
 Array = NDArray[np.float64]
@@ -45,7 +46,7 @@ KICK_SIGMA_M_S = 3.0  # velocity change a kick or bounce may bring
 KICK_WINDOW = 4  # detections searched for the kick's onset
 LOST_AFTER_S = 1.0  # without detections for longer, the ball is reported lost (None)
 
-_H = np.eye(2, 4)  # the camera observes the position
+H_POSITION = np.eye(2, 4)  # the camera observes the position of [p, v]
 
 
 @dataclass(frozen=True)
@@ -79,26 +80,6 @@ def constant_velocity(dt: float, accel_sigma: float) -> tuple[Array, Array]:
     F[0:2, 2:4] = dt * np.eye(2)
     q = accel_sigma**2 * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
     return F, np.kron(q, np.eye(2))
-
-
-def innovation(x: Array, P: Array, z: Array, R: Array) -> tuple[Array, Array, float]:
-    """Position innovation nu, its covariance S and the normalised squared innovation."""
-    nu = z - x[0:2]
-    S = P[0:2, 0:2] + R
-    return nu, S, float(nu @ np.linalg.solve(S, nu))
-
-
-def kalman_update(x: Array, P: Array, z: Array, R: Array) -> tuple[Array, Array]:
-    """Kalman update of [p, v] with a position measurement z ~ N(p, R) (Joseph form)."""
-    nu, S, _ = innovation(x, P, z, R)
-    K = np.linalg.solve(S, P[0:2, :]).T  # P H^T S^-1, S symmetric
-    I_KH = np.eye(len(x)) - K @ _H
-    return x + K @ nu, I_KH @ P @ I_KH.T + K @ R @ K.T
-
-
-def log_likelihood(S: Array, nis: float) -> float:
-    """log N(nu; 0, S) given nis = nu^T S^-1 nu."""
-    return -0.5 * (nis + math.log(np.linalg.det(2.0 * math.pi * S)))
 
 
 def roll(x: Array, dt: float, deceleration: float) -> tuple[Array, Array]:
@@ -169,7 +150,7 @@ class BallEstimator:
             return
         latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P)
         x, P = self._predict(self._x, self._P, t - self._t, kicked=False)
-        if innovation(x, P, z, R)[2] > KICK_GATE:
+        if innovation(x, P, H_POSITION, z, R).nis > KICK_GATE:
             self._search_kick(latest)
         else:
             self._x, self._P, frames = self._refilter([latest], kicked=False)
@@ -220,11 +201,10 @@ class BallEstimator:
         out = []
         for f in frames:
             x_pred, P_pred = self._predict(x, P, f.t - t, kicked=kicked and not out)
-            _, S, nis = innovation(x_pred, P_pred, f.z, f.R)
+            update = kalman_update(x_pred, P_pred, H_POSITION, f.z, f.R)
             out.append(replace(f, prior_t=t, prior_x=x, prior_P=P,
-                               log_likelihood=log_likelihood(S, nis)))
-            x, P = kalman_update(x_pred, P_pred, f.z, f.R)
-            t = f.t
+                               log_likelihood=update.log_likelihood))
+            t, x, P = f.t, update.x, update.P
         return x, P, out
 
     def _remember(self, frames: list[_Frame], t: float) -> None:

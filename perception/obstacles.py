@@ -16,6 +16,7 @@ perception.ball.to_world); the frame's time t (s).
 Association: global nearest neighbour, solved greedily on the cost -log N(nu; 0, S) over the pairs
 inside the chi-square gate, confirmed tracks first (a young track's wide gate must not steal an
 established track's detections); unmatched detections start tentative tracks.
+The Kalman update, moment matching and model switching are mermaid_lite.estimation's.
 
 Output: the confirmed tracks predicted to any requested t: ObstacleState (track id, position,
 velocity, radius, position sigma).
@@ -31,13 +32,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mermaid_lite.config import NoiseConfig
-from perception.ball import (
-    constant_velocity,
+from mermaid_lite.estimation import (
+    gaussian_log_likelihood,
     innovation,
     kalman_update,
-    log_likelihood,
-    to_world,
+    moment_match,
+    switching_matrix,
 )
+from perception.ball import H_POSITION, constant_velocity, to_world
 
 Array = NDArray[np.float64]
 
@@ -83,9 +85,9 @@ class _Track:
     def predict(self, t: float) -> None:
         """Mix the models for the interval to t, then predict each with its own noise."""
         dt = t - self.t
-        p = _transitions(dt)
+        p = switching_matrix(MANEUVER_START_PER_S, MANEUVER_END_PER_S, dt)
         prior = p.T @ self.mu
-        mixed = [_mixture(p[:, j] * self.mu / prior[j], self.xs, self.Ps) for j in range(2)]
+        mixed = [moment_match(p[:, j] * self.mu / prior[j], self.xs, self.Ps) for j in range(2)]
         self.xs, self.Ps = [], []
         for (x, P), sigma in zip(mixed, MODEL_ACCEL_SIGMA):
             F, Q = constant_velocity(dt, sigma)
@@ -95,34 +97,19 @@ class _Track:
 
     def combined(self) -> tuple[Array, Array]:
         """The track's Gaussian: moment-matched over the models."""
-        return _mixture(self.mu, self.xs, self.Ps)
+        return moment_match(self.mu, self.xs, self.Ps)
 
     def update(self, z: Array, R: Array, radius: float) -> None:
         """Update every model with a detection; reweigh the models by its likelihood."""
         ll = np.zeros(2)
         for j in range(2):
-            _, S, nis = innovation(self.xs[j], self.Ps[j], z, R)
-            ll[j] = log_likelihood(S, nis)
-            self.xs[j], self.Ps[j] = kalman_update(self.xs[j], self.Ps[j], z, R)
+            update = kalman_update(self.xs[j], self.Ps[j], H_POSITION, z, R)
+            self.xs[j], self.Ps[j], ll[j] = update.x, update.P, update.log_likelihood
         weights = self.mu * np.exp(ll - ll.max())
         self.mu = weights / weights.sum()
         self.radius += RADIUS_SMOOTHING * (radius - self.radius)
         self.hits += 1
         self.last_seen = self.t
-
-
-def _mixture(weights: Array, xs: list[Array], Ps: list[Array]) -> tuple[Array, Array]:
-    """Moment-matched Gaussian of a mixture."""
-    x = sum(w * xi for w, xi in zip(weights, xs))
-    P = sum(w * (Pi + np.outer(xi - x, xi - x)) for w, xi, Pi in zip(weights, xs, Ps))
-    return np.asarray(x), np.asarray(P)
-
-
-def _transitions(dt: float) -> Array:
-    """Model transition matrix p[i, j] = P(model j at the end of dt | model i at its start)."""
-    a = 1.0 - math.exp(-MANEUVER_START_PER_S * dt)
-    b = 1.0 - math.exp(-MANEUVER_END_PER_S * dt)
-    return np.array([[1.0 - a, a], [b, 1.0 - b]])
 
 
 class ObstacleTracker:
@@ -155,9 +142,10 @@ class ObstacleTracker:
         for i, track in enumerate(self._tracks):
             x, P = track.combined()
             for j, (z, R, _) in enumerate(measured):
-                _, S, nis = innovation(x, P, z, R)
+                _, S, nis = innovation(x, P, H_POSITION, z, R)
                 if nis < GATE:
-                    pairs.append((track.hits < CONFIRM_HITS, -log_likelihood(S, nis), i, j))
+                    pairs.append((track.hits < CONFIRM_HITS, -gaussian_log_likelihood(S, nis),
+                                  i, j))
         used_tracks: set[int] = set()
         used_detections: set[int] = set()
         for _, _, i, j in sorted(pairs):  # confirmed tracks choose first

@@ -472,7 +472,7 @@ def avoid_velocity(
     if vx is not None and T is not None:
         reach = (params.max_accel_m_s2 * T, min(math.hypot(ux_d, uy_d), params.max_speed_m_s))
     ux, uy, plan = _plan(float(p[0]), float(p[1]), nx, ny, vx, vy, obstacles, params, goal,
-                         reach)
+                         reach, math.atan2(uy_d, ux_d) if (ux_d or uy_d) else None)
     command = np.array([ux, uy]) if plan.active else np.array([ux_d, uy_d])
     return AvoidanceResult(command, plan.active, plan.blocking, plan.unreachable,
                            plan.diagnostics)
@@ -723,19 +723,23 @@ def _escape(
 def _plan(
     px: float, py: float, udx: float, udy: float, vx: float | None, vy: float | None,
     obstacles: Sequence[ObstacleInput], params: AvoidanceParams, goal: Vector | None,
-    reach: tuple[float, float] | None,
+    reach: tuple[float, float] | None, theta_ref: float | None = None,
 ) -> tuple[float, float, _Plan]:
     """The whole method on the velocity u_d = (udx, udy); see the module docstring.
 
     reach = (a_max T, V_target): velocity form under an acceleration limit. The detour keeps
     its direction but its speed becomes the one closest to V_target that the robot can reach
     this step, if that velocity is safe too (else the speed of u_d is kept, (5.12)).
+    theta_ref: direction the primitive asked for (velocity form: of v_d, when u_d is the
+    one-step prediction); "the original direction" of 5.4's moving-obstacle criterion.
     """
     vmax = params.max_speed_m_s
     V = math.hypot(udx, udy)
     if V > vmax:  # the moving-obstacle geometry depends on the speed the robot will really have
         udx, udy, V = udx * vmax / V, udy * vmax / V, vmax
     theta_d = math.atan2(udy, udx)
+    if theta_ref is None:
+        theta_ref = theta_d
     moving_now = vx is not None and vy is not None and math.hypot(vx, vy) > 0.05
     theta_v = math.atan2(vy, vx) if moving_now and vx is not None and vy is not None else None
     if goal is not None:
@@ -825,9 +829,22 @@ def _plan(
             g_neg, e_neg, s_neg = _sweep(theta_d, -1, active_obs, L)
             swept = sorted(set(s_pos) | set(s_neg))
             ok_pos, ok_neg = abs(g_pos) < _TWO_PI, abs(g_neg) < _TWO_PI
+            if ok_pos and ok_neg and vx is not None and vy is not None and theta_v is not None:
+                # Switching sides at speed swings the velocity through the blocked cone: only
+                # allowed if the robot could stop short of the cluster (not in the thesis,
+                # whose velocity-controlled robot turns instantly).
+                current = _current_side(wrap_angle(theta_v - theta_d), g_pos, g_neg)
+                if current != 0:
+                    gap = min((o.d - o.r_hard for o in active_obs if o.k in swept),
+                              default=math.inf)
+                    a_b = params.braking_fraction * params.max_accel_m_s2
+                    if vx * vx + vy * vy > 2.0 * a_b * max(gap, 0.0):
+                        ok_pos, ok_neg = current > 0, current < 0
             if ok_pos or ok_neg:
-                c_pos = _side_cost(g_pos, e_pos, theta_d, theta_v, tx, ty, g_neg, e_neg, params)
-                c_neg = _side_cost(g_neg, e_neg, theta_d, theta_v, tx, ty, g_pos, e_pos, params)
+                c_pos = _side_cost(g_pos, e_pos, theta_d, theta_v, theta_ref, tx, ty, g_neg,
+                                   e_neg, params)
+                c_neg = _side_cost(g_neg, e_neg, theta_d, theta_v, theta_ref, tx, ty, g_pos,
+                                   e_pos, params)
                 costs = (c_pos if ok_pos else math.inf, c_neg if ok_neg else math.inf)
                 if costs[0] <= costs[1]:
                     side, gamma, edge = +1, g_pos, e_pos
@@ -898,14 +915,29 @@ def _reachable_speed(vx: float, vy: float, ex: float, ey: float, step: float,
     return max(0.0, min(max(target, along - h), along + h))
 
 
+def _current_side(g_v: float, g_pos: float, g_neg: float) -> int:
+    """Which edge of the blocked interval [g_neg, g_pos] the present heading g_v lies beyond.
+
+    +1 or -1 if g_v is outside the interval (nearer that edge, going round the free side),
+    0 if it lies inside.
+    """
+    for shift in (0.0, _TWO_PI, -_TWO_PI):
+        if g_neg < g_v + shift < g_pos:
+            return 0
+    to_pos = (g_v - g_pos) % _TWO_PI
+    to_neg = (g_neg - g_v) % _TWO_PI
+    return 1 if to_pos <= to_neg else -1
+
+
 def _side_cost(
-    g: float, e: _Obs | None, theta_d: float, theta_v: float | None, tx: float, ty: float,
-    g_other: float, e_other: _Obs | None, params: AvoidanceParams,
+    g: float, e: _Obs | None, theta_d: float, theta_v: float | None, theta_ref: float,
+    tx: float, ty: float, g_other: float, e_other: _Obs | None, params: AvoidanceParams,
 ) -> float:
-    """C of one side (5.8); with a moving obstacle on either edge, the turning term alone (5.4)."""
-    turn = abs(g) if theta_v is None else abs(wrap_angle(theta_d + g - theta_v))
+    """C of one side (5.8); with a moving obstacle on either edge, the deviation from the
+    primitive's direction alone (5.4)."""
     if e is None or e.moving or e_other is None or e_other.moving:
-        return turn / math.pi
+        return abs(wrap_angle(theta_d + g - theta_ref)) / math.pi
+    turn = abs(g) if theta_v is None else abs(wrap_angle(theta_d + g - theta_v))
     lengths = []
     for gi, ei in ((g, e), (g_other, e_other)):
         r = ei.ell  # (5.6) along the detoured direction

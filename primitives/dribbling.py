@@ -143,6 +143,8 @@ class DribbleParams:
     possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m).
     recovery_distance_rad_s, recovery_bearing_rad_s: double poles (rad/s) of the recovery PDs on
     ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS| (m/s²).
+    orbit_pole_rad_s: the double pole (rad/s) of the orbit reference's approach to θ_f for small
+    errors (`orbit_step`); its rate and acceleration limits come from the wheel budget.
     orientation: the torque law (3.43) giving θ̈_r (z-plane poles, section 3.3.2), with α_r
     feed-forward of the orbit reference.
     friction_speed_m_s: below this ball speed (m/s) friction has no direction of its own (Coulomb
@@ -161,6 +163,7 @@ class DribbleParams:
     recovery_distance_rad_s: float = 4.0
     recovery_bearing_rad_s: float = 4.0
     recovery_accel_max_m_s2: float = 1.0
+    orbit_pole_rad_s: float = 4.0
     orientation: TorqueOrientationParams = field(
         default_factory=lambda: TorqueOrientationParams(feed_forward=True)
     )
@@ -171,7 +174,7 @@ class DribbleParams:
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
                      "recovery_distance_rad_s", "recovery_bearing_rad_s",
-                     "recovery_accel_max_m_s2", "friction_speed_m_s", "goal_tolerance_m",
+                     "recovery_accel_max_m_s2", "orbit_pole_rad_s", "friction_speed_m_s", "goal_tolerance_m",
                      "direction_force_n"):
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
@@ -327,30 +330,34 @@ def plan_fits(
 
 def object_pole(
     e0: Vector, v0: Vector, limits: DribbleLimits, lambda_max: float, share: float = 1.0
-) -> float:
-    """The largest λ ≤ λ_max (rad/s) whose response from (e0, v0) fits (`plan_fits`).
+) -> tuple[float, bool]:
+    """(λ, pushes): the largest λ ≤ λ_max (rad/s) whose response from (e0, v0) fits `plan_fits`.
 
     The λ that fit need not form one interval (a fast ball closing in fits a small λ that will
     overshoot and a larger one that brakes in time), so λ is scanned down from λ_max in steps
-    of 10% to the first that fits, and bisection refines it to 0.1%. A small λ fits the speed
-    and acceleration (their peaks tend to |v0| and 0); if no λ down to λ_max/1000 also pushes
-    only (a ball too fast to stop on its friction before the goal), the push condition is
-    dropped: the ball will overshoot and the robot will have to go round it.
+    of 10% to the first that fits, and bisection refines it to 0.1%. A small λ keeps within the
+    speed and acceleration (their peaks tend to |v0| and 0). If none down to λ_max/1000 also
+    pushes only (the ball is too fast to stop on its friction as a critically damped response
+    would), the λ whose force turns back least is returned with pushes = False: the robot then
+    coasts behind the ball for a while rather than going round it.
     """
     e0_, v0_ = np.asarray(e0, dtype=np.float64), np.asarray(v0, dtype=np.float64)
-    for push_only in (True, False):
-        def fits(lam: float) -> bool:
-            return plan_fits(e0_, v0_, lam, limits, share, push_only)  # noqa: B023
-
-        hi = lo = lambda_max
-        while not fits(lo) and lo >= _LAMBDA_FLOOR * lambda_max:
-            hi, lo = lo, 0.9 * lo
-        if fits(lo):
-            while hi - lo > 1e-3 * lo:
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if fits(mid) else (lo, mid)
-            return lo
-    return lo
+    brake = share * limits.brake_m_s2
+    least: tuple[float, float] | None = None  # (pull, λ) of the motion-fitting λ pulling least
+    hi = lam = lambda_max
+    while lam >= _LAMBDA_FLOOR * lambda_max:
+        if plan_fits(e0_, v0_, lam, limits, share, push_only=False):
+            pull = predicted_pull(e0_, v0_, lam, brake)
+            if pull <= _PULL_TOL * brake:
+                lo = lam
+                while hi - lo > 1e-3 * lo:
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if plan_fits(e0_, v0_, mid, limits, share) else (lo, mid)
+                return lo, True
+            if least is None or pull < least[0]:
+                least = (pull, lam)
+        hi, lam = lam, 0.9 * lam
+    return (lam if least is None else least[1]), False
 
 
 def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: float) -> Vector:
@@ -548,21 +555,23 @@ class OrbitReference:
 
 
 def orbit_step(
-    ref: OrbitReference, theta_f: float, T: float, omega_lim: float, alpha_lim: float
+    ref: OrbitReference, theta_f: float, T: float, omega_lim: float, alpha_lim: float,
+    pole: float,
 ) -> tuple[OrbitReference, float]:
     """(next reference, α_ref (rad/s²)): θ_ref turns towards θ_f with |ω| ≤ ω_lim, |ω̇| ≤ α_lim.
 
-    The rate wanted is the largest from which the angle left, e = wrap(θ_f - θ_ref), can still
-    be stopped in whole periods of deceleration α_lim (ω² + α_lim T ω = 2 α_lim |e|), at most
-    |e|/T and ω_lim; update ω' = ω + α_ref T, θ' = θ + ω' T. The linear torque law saturates on
-    a large step of its reference (π when the robot starts on the wrong side) and overshoots;
-    following this profile with α_ref feed-forward, it only corrects a small tracking error.
+    With e = wrap(θ_f - θ_ref): α_ref = clip(2a (ω* - ω_ref), ±α_lim) towards the rate
+    ω* = sign(e) min(ω_lim, sqrt(2 · 0.8 α_lim |e|), (a/2) |e|): for a small e a linear loop
+    with the double pole s = -a, for a large one the rate from which 80% of α_lim still stops
+    in time (the rest lets the rate loop catch up); update ω' = ω + α_ref T, θ' = θ + ω' T.
+    The torque law (3.43) saturates on a large step of its reference (π when the robot starts on
+    the wrong side) and then overshoots; following this profile with α_ref feed-forward it only
+    corrects a small tracking error.
     """
     e = wrap_angle(theta_f - ref.theta)
-    aT = alpha_lim * T
-    reach = -0.5 * aT + math.sqrt(0.25 * aT * aT + 2.0 * alpha_lim * abs(e))
-    omega_want = math.copysign(min(omega_lim, reach, abs(e) / T), e)
-    alpha_ref = float(np.clip((omega_want - ref.omega) / T, -alpha_lim, alpha_lim))
+    omega_want = math.copysign(
+        min(omega_lim, math.sqrt(1.6 * alpha_lim * abs(e)), 0.5 * pole * abs(e)), e)
+    alpha_ref = float(np.clip(2.0 * pole * (omega_want - ref.omega), -alpha_lim, alpha_lim))
     omega = ref.omega + alpha_ref * T
     return OrbitReference(ref.theta + omega * T, omega), alpha_ref
 
@@ -675,16 +684,20 @@ class Dribbler:
         """λ for this step: planned within a share of the limits, kept while within them all.
 
         Always taking the largest λ that fits would keep the ball on the limits' boundary, where
-        any disturbance (a closed gate, a ZOH step) crosses it. So a new plan uses
-        _PLAN_SHARE of each limit, is raised when such a plan allows a larger λ, and is kept
-        otherwise as long as the whole limits hold.
+        any disturbance (a closed gate, a zero-order hold) crosses it. So a plan uses
+        _PLAN_SHARE of each limit; λ is raised when such a plan allows a larger one, kept while
+        it still fits the whole limits, and placed again (within the share, else the whole
+        limits) when it does not.
         """
         lam_max = self._params.lambda_max_rad_s
-        planned = object_pole(e, v_b, self.limits, lam_max, _PLAN_SHARE)
-        if (self._lam is None or planned > self._lam
-                or not plan_fits(e, v_b, self._lam, self.limits)):
-            self._lam = planned
-        return self._lam
+        planned, pushes = object_pole(e, v_b, self.limits, lam_max, _PLAN_SHARE)
+        if self._lam is not None and not (pushes and planned > self._lam):
+            if plan_fits(e, v_b, self._lam, self.limits):
+                return self._lam
+            if not pushes:
+                planned, pushes = object_pole(e, v_b, self.limits, lam_max)
+        self._lam = planned
+        return planned
 
     def step(
         self, robot_state: RobotState, ball_state: BallState, goal: Vector, T: float
@@ -726,7 +739,8 @@ class Dribbler:
             self._orbit = OrbitReference(theta, omega)
         omega_lim, alpha_lim = orbit_limits(self.limits, p.design, rob, float(np.linalg.norm(v_b)))
         orbit = self._orbit
-        self._orbit, alpha_ref = orbit_step(orbit, theta_f, T, omega_lim, alpha_lim)
+        self._orbit, alpha_ref = orbit_step(orbit, theta_f, T, omega_lim, alpha_lim,
+                                            p.orbit_pole_rad_s)
         theta_ddot, self._orientation = orientation_torque(
             self._orientation, theta, OrientationReference(orbit.theta, orbit.omega, alpha_ref),
             T, p.orientation,

@@ -253,12 +253,12 @@ class InterceptionParams:
             raise ValueError(f"angular_share must be in [0, 1), got {self.angular_share!r}")
 
     @classmethod
-    def from_config(cls, robot: RobotConfig, ball: BallConfig, **overrides: object
+    def from_config(cls, robot: RobotConfig, ball_config: BallConfig, **overrides: object
                     ) -> InterceptionParams:
         """R_f from the robot, d_i = R_f + 0.05 m, C_rr from the ball; keywords override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
-                                     "ball": BallModel.from_config(ball)}
+                                     "ball": BallModel.from_config(ball_config)}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 

@@ -39,8 +39,9 @@ def test_table1_converges_within_the_thesis_settling_times_and_wheel_limits(tabl
 def test_a_run_writes_a_recording_with_the_robot_and_plots(table1_run):
     paths = _entity_paths(table1_run / "recording.rrd")
     for expected in ("/field/lines", "/world/robots/blue_1", "/world/trails/blue_1",
-                     "/estimate/blue_1/pose", "/plots/blue_1/wheels/applied/1",
-                     "/plots/blue_1/command/vx", "/plots/blue_1/period/T"):
+                     "/estimate/blue_1/pose", "/plots/blue_1/wheels/applied",
+                     "/plots/blue_1/wheels/setpoint", "/plots/blue_1/command/velocity",
+                     "/plots/blue_1/period/T"):
         assert expected in paths, sorted(paths)
 
 
