@@ -829,17 +829,17 @@ def _plan(
             g_neg, e_neg, s_neg = _sweep(theta_d, -1, active_obs, L)
             swept = sorted(set(s_pos) | set(s_neg))
             ok_pos, ok_neg = abs(g_pos) < _TWO_PI, abs(g_neg) < _TWO_PI
-            if ok_pos and ok_neg and vx is not None and vy is not None and theta_v is not None:
-                # Switching sides at speed swings the velocity through the blocked cone: only
-                # allowed if the robot could stop short of the cluster (not in the thesis,
-                # whose velocity-controlled robot turns instantly).
-                current = _current_side(wrap_angle(theta_v - theta_d), g_pos, g_neg)
-                if current != 0:
-                    gap = min((o.d - o.r_hard for o in active_obs if o.k in swept),
-                              default=math.inf)
-                    a_b = params.braking_fraction * params.max_accel_m_s2
-                    if vx * vx + vy * vy > 2.0 * a_b * max(gap, 0.0):
-                        ok_pos, ok_neg = current > 0, current < 0
+            if ok_pos and ok_neg and vx is not None and vy is not None:
+                # Not in the thesis, whose robot has its commanded velocity at once: a side
+                # the robot cannot swing to without breaking the margin on the way (e.g. to
+                # the far side of the cone, at speed) is dropped if the other side can.
+                a_max = params.max_accel_m_s2
+                m_pos = _transition_clearance(vx, vy, V, theta_d + g_pos, obs, a_max, L,
+                                              params.horizon_s)
+                m_neg = _transition_clearance(vx, vy, V, theta_d + g_neg, obs, a_max, L,
+                                              params.horizon_s)
+                if (m_pos >= 0.0) != (m_neg >= 0.0):
+                    ok_pos, ok_neg = m_pos >= 0.0, m_neg >= 0.0
             if ok_pos or ok_neg:
                 c_pos = _side_cost(g_pos, e_pos, theta_d, theta_v, theta_ref, tx, ty, g_neg,
                                    e_neg, params)
@@ -915,18 +915,42 @@ def _reachable_speed(vx: float, vy: float, ex: float, ey: float, step: float,
     return max(0.0, min(max(target, along - h), along + h))
 
 
-def _current_side(g_v: float, g_pos: float, g_neg: float) -> int:
-    """Which edge of the blocked interval [g_neg, g_pos] the present heading g_v lies beyond.
+def _transition_clearance(
+    vx: float, vy: float, V: float, theta: float, obs: list[_Obs], a_max: float, L: float,
+    horizon_s: float,
+) -> float:
+    """Least margin (m, < 0: broken) to the hard discs while swinging from v to V e(θ).
 
-    +1 or -1 if g_v is outside the interval (nearer that edge, going round the free side),
-    0 if it lies inside.
+    The velocity changes at a_max along the chord, taking t = |V e(θ) - v| / a_max; relative
+    to each obstacle the robot moves by (w_0 + w_1) t / 2 meanwhile (w = v - v_O). Checked:
+    the distance over that displacement, then the safety condition (5.1) of the new relative
+    velocity from where the swing ends (within d_goal for static, horizon_s for moving).
     """
-    for shift in (0.0, _TWO_PI, -_TWO_PI):
-        if g_neg < g_v + shift < g_pos:
-            return 0
-    to_pos = (g_v - g_pos) % _TWO_PI
-    to_neg = (g_neg - g_v) % _TWO_PI
-    return 1 if to_pos <= to_neg else -1
+    ux, uy = V * math.cos(theta), V * math.sin(theta)
+    t = math.hypot(ux - vx, uy - vy) / a_max
+    worst = math.inf
+    for o in obs:
+        if o.stop_short:
+            continue
+        qx, qy = o.d * -math.cos(o.phi), o.d * -math.sin(o.phi)  # robot relative to obstacle
+        w0x, w0y = vx - o.vx, vy - o.vy
+        w1x, w1y = ux - o.vx, uy - o.vy
+        dx, dy = 0.5 * (w0x + w1x) * t, 0.5 * (w0y + w1y) * t
+        dd = dx * dx + dy * dy
+        s = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(qx * dx + qy * dy) / dd))
+        closest = math.hypot(qx + s * dx, qy + s * dy)
+        margin = closest - o.r_hard
+        ex, ey = qx + dx, qy + dy
+        w1 = math.hypot(w1x, w1y)
+        d1 = math.hypot(ex, ey)
+        if w1 > _SPEED_EPS and d1 > o.r_hard:
+            alpha = math.atan2(w1y, w1x) - math.atan2(-ey, -ex)
+            entry = entry_distance(d1, alpha, o.r_hard)
+            reach = L if not o.moving else w1 * horizon_s
+            if entry <= reach:
+                margin = min(margin, d1 * abs(math.sin(alpha)) - o.r_hard)
+        worst = min(worst, margin)
+    return worst
 
 
 def _side_cost(

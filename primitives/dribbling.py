@@ -37,14 +37,16 @@ within a fraction μ of the wheel limits:
 Defaults (ω_turn = 1 rad/s, α_turn = 1 rad/s², a_max = 0.4 m/s², μ = 0.8): v_max = 0.86 m/s
 (acceleration-bound; the speed bound is 1.9 m/s), F_max = 0.246 N.
 
-Pole placement (`object_pole`), every step: λ is the largest value ≤ λ_max for which the
-critically damped response predicted from the ball's current state keeps |ė| ≤ v_max,
-|ë| ≤ a_max, and never decelerates the ball faster than its own rolling friction C_rr g: the
-robot can only push, and a plan that brakes harder would send it round the ball (the loops of
-section 7.5). From rest at distance d this gives λ = min(e v_max/d, sqrt(a_max/d), λ_max) (the
-braking bound, λ ≤ e sqrt(C_rr g/d), is then implied for a_max ≤ e² C_rr g = 1.09 m/s²). Along a
-planned response the bounds only loosen, so λ rises towards λ_max as the ball nears the goal and
-each new plan still does not overshoot (λ ≥ -ė/e holds on it, cf. (3.29)).
+Pole placement (`object_pole`, `place_pole`), every step: λ is the largest value ≤ λ_max for
+which the critically damped response predicted from the ball's current state keeps |ė| ≤ v_max,
+|ë| ≤ a_max and needs a force that never turns back (`predicted_pull`): the robot only pushes,
+from one side, so the ball's own friction must do all the braking a plan asks for; a plan that
+brakes harder sends the robot round the ball (the loops of section 7.5). A plan uses 90% of each
+limit and is kept while within all of it, so that disturbances do not push it off the boundary
+at every step. From rest at distance d: λ = min(e 0.9 v_max/d, sqrt(0.9 a_max/d), λ_max), and
+the push condition λ ≤ e sqrt(0.9 C_rr g/d) then follows when a_max ≤ e² C_rr g = 1.09 m/s².
+Along a plan the bounds only loosen, so λ rises towards λ_max as the ball nears the goal, and a
+raised λ still does not overshoot (λ ≥ -ė/e holds, cf. (3.29)).
 
 Robot controller, in the ball-centred frame q = (x, y, θ) = (p_r - p_b, θ_r):
 - constraints c_1: x² + y² = R_f² (4.29), c_2: atan2(-y, -x) = θ (4.30); Jacobian E_F (4.32)
@@ -62,9 +64,10 @@ largest factors in [0, 1] that keep every wheel within α^a_MAX and, over the co
 ω^a_MAX. So only the push is scaled unless the orbit itself does not fit.
 
 Deviations from the printed text (reasons at the code): E_P q̈ = αβ θ̈_r, not (1/αβ) θ̈_r,
-in (4.41)-(4.44); E_F's second row uses α² where (4.32) prints R_f²; (4.55)-(4.56) give one K_τ to
+in (4.41)-(4.44); E_F's second row uses α² where (4.32) prints R_f²; F of (4.47) is the part of
+f along the push direction (never a pull) rather than ‖f‖; (4.55)-(4.56) give one K_τ to
 a_PD + a_F, here a_PD has priority; the torque law follows a profiled reference, not θ_f itself;
-no force is asked for within the goal tolerance.
+λ is placed every step; no force is asked for within the goal tolerance.
 """
 
 from __future__ import annotations
@@ -84,7 +87,7 @@ from primitives.orientation import (
 )
 
 G = 9.81  # m/s², as in (4.2)
-_PLAN_SHARE = 0.9  # a new pole plan uses this share of each limit (`Dribbler._place_pole`)
+PLAN_SHARE = 0.9  # a new pole plan uses this share of each limit (`place_pole`)
 _PLAN_GRID = np.linspace(0.0, 12.0, 97)  # samples of λt for `predicted_pull`
 _PULL_TOL = 0.01  # a planned force may turn back by 1% of the friction deceleration (rounding)
 _LAMBDA_FLOOR = 1e-3  # `object_pole` searches λ down to this share of λ_max
@@ -358,6 +361,26 @@ def object_pole(
                 least = (pull, lam)
         hi, lam = lam, 0.9 * lam
     return (lam if least is None else least[1]), False
+
+
+def place_pole(
+    lam_prev: float | None, e: Vector, v_b: Vector, limits: DribbleLimits, lambda_max: float
+) -> float:
+    """λ (rad/s) for this step, given last step's (None at the start).
+
+    Always taking the largest λ that fits would keep the ball on the limits' boundary, where
+    any disturbance (a closed gate, the zero-order hold) crosses it. So a plan uses
+    PLAN_SHARE of each limit; λ is raised when such a plan allows a larger one, kept while it
+    still fits the whole limits, and placed again (within the share, else the whole limits)
+    when it does not.
+    """
+    planned, pushes = object_pole(e, v_b, limits, lambda_max, PLAN_SHARE)
+    if lam_prev is not None and not (pushes and planned > lam_prev):
+        if plan_fits(e, v_b, lam_prev, limits):
+            return lam_prev
+        if not pushes:
+            planned, _ = object_pole(e, v_b, limits, lambda_max)
+    return planned
 
 
 def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: float) -> Vector:
@@ -680,25 +703,6 @@ class Dribbler:
         self._arrived = False
         self._lam: float | None = None
 
-    def _place_pole(self, e: Vector, v_b: Vector) -> float:
-        """λ for this step: planned within a share of the limits, kept while within them all.
-
-        Always taking the largest λ that fits would keep the ball on the limits' boundary, where
-        any disturbance (a closed gate, a zero-order hold) crosses it. So a plan uses
-        _PLAN_SHARE of each limit; λ is raised when such a plan allows a larger one, kept while
-        it still fits the whole limits, and placed again (within the share, else the whole
-        limits) when it does not.
-        """
-        lam_max = self._params.lambda_max_rad_s
-        planned, pushes = object_pole(e, v_b, self.limits, lam_max, _PLAN_SHARE)
-        if self._lam is not None and not (pushes and planned > self._lam):
-            if plan_fits(e, v_b, self._lam, self.limits):
-                return self._lam
-            if not pushes:
-                planned, pushes = object_pole(e, v_b, self.limits, lam_max)
-        self._lam = planned
-        return planned
-
     def step(
         self, robot_state: RobotState, ball_state: BallState, goal: Vector, T: float
     ) -> DribbleCommand:
@@ -713,7 +717,8 @@ class Dribbler:
         theta, omega = float(pose[2]), float(vel[2])
 
         # Object controller (4.25)-(4.28), silent once the ball has arrived (with hysteresis).
-        lam = self._place_pole(p_b - p_g, v_b)
+        lam = self._lam = place_pole(self._lam, p_b - p_g, v_b, self.limits,
+                                     p.lambda_max_rad_s)
         to_goal = float(np.linalg.norm(p_b - p_g))
         self._arrived = to_goal <= (2.0 if self._arrived else 1.0) * p.goal_tolerance_m
         f = (np.zeros(2) if self._arrived

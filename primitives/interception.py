@@ -75,6 +75,8 @@ _FALLBACK_SAMPLES = 33
 _BOUND_DIRECTIONS = 24
 _BOUND_GRID = 96
 _BOUND_REFINE = 48
+# Part of the angular budget the shaped bearing may use: the rest corrects tracking errors.
+_SHAPER_SHARE = 0.8
 
 
 def _vec(x: ArrayLike) -> Vector:
@@ -225,10 +227,15 @@ class InterceptionParams:
     switch_margin: float = 0.1
     speed_hysteresis_m_s: float = 0.05
     ball: BallModel = field(default_factory=BallModel)
-    orientation: TorqueOrientationParams = field(default_factory=TorqueOrientationParams)
+    bearing_rate_limit_rad_s: float = 4.0
+    turn_coupling_m_s2: float = 0.5
+    bearing_gain_rad_s: float = 4.0
+    orientation: TorqueOrientationParams = field(
+        default_factory=lambda: TorqueOrientationParams(feed_forward=True))
 
     def __post_init__(self) -> None:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
+                    "bearing_rate_limit_rad_s", "bearing_gain_rad_s", "turn_coupling_m_s2",
                     "contact_speed_m_s", "position_tol_m", "velocity_tol_m_s", "accel_tol_m_s2",
                     "heading_tol_rad", "rest_speed_m_s", "stop_speed_m_s")
         for name in positive:
@@ -636,6 +643,41 @@ def braking_acceleration(
 
 
 # ------------------------------------------------------------------------------------------
+# Condition 4: a bearing reference the torque controller can follow
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BearingShaperState:
+    """The shaped reference θ_s (rad, world, unwrapped) and ω_s (rad/s); None before the start."""
+
+    theta: float | None = None
+    omega: float = 0.0
+
+
+def shape_bearing(
+    state: BearingShaperState, theta_r: float, omega_r: float, target: OrientationReference,
+    accel_limit: float, rate_limit: float, gain: float, T: float,
+) -> tuple[OrientationReference, BearingShaperState]:
+    """A reference (θ_s, ω_s, α_s) that reaches λ(t) within |α_s| ≤ accel_limit (rad/s²).
+
+    The torque law (3.43) has K = η/T² (290 s⁻² at T = 0.04 s): clipped to the angular budget
+    it overshoots large errors and, with a bearing that moves, can keep the robot spinning.
+    Shaping keeps it in its linear range: with ε = wrap(λ - θ_s) the shaped rate is driven,
+    within ±accel_limit, towards ω_λ + sign(ε) min(rate_limit, gain |ε|, √(2 accel_limit |ε|))
+    (a braking curve, linear near ε = 0); θ_s, ω_s start at the robot's θ_r, ω_r.
+    """
+    th = theta_r if state.theta is None else state.theta
+    om = omega_r if state.theta is None else state.omega
+    eps = wrap_angle(target.theta_r - th)
+    mag = min(rate_limit, gain * abs(eps), math.sqrt(2.0 * accel_limit * abs(eps)))
+    alpha = (target.omega_r + math.copysign(mag, eps) - om) / T
+    alpha = min(max(alpha, -accel_limit), accel_limit)
+    ref = OrientationReference(theta_r=th, omega_r=om, alpha_r=alpha)
+    return ref, BearingShaperState(th + om * T + 0.5 * alpha * T * T, om + alpha * T)
+
+
+# ------------------------------------------------------------------------------------------
 # Minimum-time bound
 # ------------------------------------------------------------------------------------------
 
@@ -774,6 +816,7 @@ class Interceptor:
         self._mode = InterceptionMode.TRACKING
         self._final_tracking = False  # t_S2 has passed
         self._orientation = TorqueOrientationState()
+        self._bearing = BearingShaperState()
         self._a_world_prev = np.zeros(2)
 
     @property
@@ -827,13 +870,20 @@ class Interceptor:
     # --- the work, delegated ------------------------------------------------------------------
 
     def _orient(self, robot: RobotState, ball: BallState, T: float) -> tuple[float, float]:
-        """α from the torque controller (3.43) facing the ball, clipped to the angular share."""
+        """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped."""
+        prm = self.params
         try:
             ref = face_point(robot.p, ball.p, ball.v - robot.v, ball.a - self._a_world_prev)
         except ValueError:  # on the ball: hold the heading
             ref = OrientationReference(theta_r=robot.theta)
+        # Turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of (3.15)).
+        speed = float(np.hypot(*robot.v))
+        rate = min(prm.bearing_rate_limit_rad_s, prm.turn_coupling_m_s2 / max(speed, _TINY))
+        shaped, self._bearing = shape_bearing(
+            self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * self._alpha_limit,
+            rate, prm.bearing_gain_rad_s, T)
         alpha, self._orientation = orientation_torque(
-            self._orientation, robot.theta, ref, T, self.params.orientation)
+            self._orientation, robot.theta, shaped, T, prm.orientation)
         return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), ref.theta_r
 
     def _ipng(self, robot: RobotState, ball: BallState, los: LineOfSight, alpha: float,
