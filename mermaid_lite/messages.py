@@ -186,6 +186,7 @@ class RobotTruth(msgspec.Struct, frozen=True, kw_only=True):
     velocity: Vec3  # vx, vy world frame, omega
     wheel_speeds_rad_s: list[F]  # as measured on the joints
     wheel_accels_rad_s2: list[F]  # mean over the last tick
+    ball_contact: bool = False  # touched the ball during the last tick
 
 
 class BodyTruth(msgspec.Struct, frozen=True, kw_only=True):

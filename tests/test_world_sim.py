@@ -418,3 +418,22 @@ def test_same_seed_gives_bit_identical_results_whatever_the_reading_order() -> N
     assert a == b  # the encoded bytes: bit-for-bit
     c = scripted_run(seed=8, read_camera_first=False)
     assert a != c
+
+
+def test_truth_reports_which_robot_touches_the_ball():
+    """A ball resting against the front face touches; one a metre away does not."""
+    from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
+    from mermaid_lite.scenario import BallStart, RobotStart
+    from world.sim import RobotEntry, World
+
+    robot = RobotConfig()
+    entries = [RobotEntry(team="blue", id=1, config=robot, start=RobotStart(pose=(0.0, 0.0, 0.0))),
+               RobotEntry(team="blue", id=2, config=robot, start=RobotStart(pose=(-1.3, 0.0, 0.0)))]
+    ball = BallStart(position=(robot.ball_holding_distance_m + 0.002, 0.0), velocity=(-0.3, 0.0))
+    world = World(FieldConfig(), BallConfig(), entries, ball, [], NoiseConfig(), TimingConfig(), 0)
+    touched = [False, False]
+    for _ in range(20):
+        world.advance()
+        for k, r in enumerate(world.truth().robots):
+            touched[k] |= r.ball_contact
+    assert touched == [True, False]

@@ -123,6 +123,10 @@ class World:
         self._geom_entity = self._collision_entities()
         self._touching: set[tuple[int, int]] = set()
         self._collisions = 0
+        self._ball_geoms = self._geoms_of(model.BALL_BODY) if ball_start is not None else set()
+        self._robot_entity = {self.model.body_rootid[self.model.body(
+            model.chassis_body(r.entry.team, r.entry.id)).id]: i for i, r in enumerate(self._robots)}
+        self._ball_touched = [False] * len(self._robots)  # during the last tick
         self.tick = 0
         self._wheel_dofs = np.concatenate(
             [r.wheel_dofs for r in self._robots] or [np.empty(0, np.int64)])
@@ -173,6 +177,10 @@ class World:
             entity[entity == m.body(model.BALL_BODY).id] = NOT_COUNTED
         return entity
 
+    def _geoms_of(self, body: str) -> set[int]:
+        body_id = self.model.body(body).id
+        return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == body_id}
+
     def _set_initial_state(self, ball_start: BallStart | None) -> None:
         d = self.data
         for robot in self._robots:
@@ -213,11 +221,13 @@ class World:
         self._previous_wheel_speeds = d.qvel[self._wheel_dofs].copy()
         step = self._setpoints - self._previous_setpoints
         first_substep = self.tick * self._substeps
+        self._ball_touched = [False] * len(self._robots)
         for k in range(1, self._substeps + 1):
             d.ctrl[self._wheel_actuators] = self._previous_setpoints + step * (k / self._substeps)
             self._place_obstacles((first_substep + k - 1) * self._timing.physics_step_s)
             mujoco.mj_step(m, d)
             self._count_collisions()
+            self._note_ball_contacts()
         self._previous_setpoints = self._setpoints.copy()
         self.tick += 1
 
@@ -234,6 +244,19 @@ class World:
         touching = {(min(a, b), max(a, b)) for a, b in entities[counted].tolist()}
         self._collisions += len(touching - self._touching)
         self._touching = touching
+
+    def _note_ball_contacts(self) -> None:
+        """Remember which robots touched the ball during this tick."""
+        if not self._ball_geoms:
+            return
+        d = self.data
+        for a, b in d.contact.geom.tolist():
+            other = b if a in self._ball_geoms else a if b in self._ball_geoms else None
+            if other is None:
+                continue
+            robot = self._robot_entity.get(int(self.model.body_rootid[self.model.geom_bodyid[other]]))
+            if robot is not None:
+                self._ball_touched[robot] = True
 
     # --- sensors --------------------------------------------------------------------------
 
@@ -277,7 +300,7 @@ class World:
     def truth(self) -> messages.Truth:
         d = self.data
         robots = []
-        for robot in self._robots:
+        for i, robot in enumerate(self._robots):
             x, y, theta = self._pose(robot).tolist()
             vx, vy = d.qvel[robot.dof:robot.dof + 2].tolist()
             omega = _world_yaw_rate(d.qpos[robot.qpos + 3:robot.qpos + 7],
@@ -288,6 +311,7 @@ class World:
                 team=robot.entry.team, id=robot.entry.id, pose=(x, y, theta),
                 velocity=(vx, vy, omega), wheel_speeds_rad_s=speeds.tolist(),
                 wheel_accels_rad_s2=((speeds - previous) / self._timing.tick_s).tolist(),
+                ball_contact=self._ball_touched[i],
             ))
         ball = None
         position = self._ball_position()
