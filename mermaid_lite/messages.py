@@ -16,7 +16,7 @@ from typing import Annotated, Literal, TypeVar
 import msgspec
 
 from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
-from mermaid_lite.scenario import StabilizeParams, TrackParams
+from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
 
 SCHEMA_VERSION = 1
 
@@ -146,6 +146,8 @@ class Command(Message, frozen=True, kw_only=True):
     period_s: F  # the sampling period T measured by navigation for this command
     action: str  # primitive action in charge
     behaviour: str
+    primitive: str = ""  # the navigation primitive (or mode) the action used
+    markers: dict[str, Vec2] = {}  # named world-frame points for the viewer (e.g. the goal)
 
 
 class Wheels(Message, frozen=True, kw_only=True):
@@ -240,6 +242,7 @@ class RosterEntry(msgspec.Struct, frozen=True, kw_only=True):
     target_start: Vec2 | None = None  # where the object to track starts (a hint, world frame)
     stabilize: StabilizeParams = StabilizeParams()
     track: TrackParams = TrackParams()
+    intercept: InterceptParams = InterceptParams()
 
 
 class RunInfo(Message, frozen=True, kw_only=True):

@@ -65,6 +65,8 @@ def _round(value: Any) -> Any:
         return round(value, DIGITS)
     if isinstance(value, dict):
         return {k: _round(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_round(v) for v in value]
     return value
 
 
@@ -75,6 +77,9 @@ class RunMetrics:
     poses: list[tuple[float, float, float]] = field(default_factory=list)
     velocities: list[tuple[float, float, float]] = field(default_factory=list)  # world vx, vy, w
     targets: list[tuple[float, float, float, float]] = field(default_factory=list)  # p, v
+    balls: list[tuple[float, float, float, float]] = field(default_factory=list)  # p, v
+    ball_contacts: list[bool] = field(default_factory=list)  # the task robot touched it
+    primitives: list[tuple[float, str]] = field(default_factory=list)  # (t, primitive in use)
     periods: list[float] = field(default_factory=list)
     wheel_speed_max: float = 0.0
     wheel_accel_max: float = 0.0
@@ -94,6 +99,9 @@ class RunMetrics:
                 self.times.append(message.t)
                 self.poses.append(robot.pose)
                 self.velocities.append(robot.velocity)
+                self.ball_contacts.append(robot.ball_contact)
+        if message.ball is not None:
+            self.balls.append((*message.ball.position, *message.ball.velocity))
         target = next((o for o in message.obstacles if o.name == "target"), None)
         if target is not None:
             self.targets.append((*target.position, *target.velocity))
@@ -117,6 +125,7 @@ class RunMetrics:
     def command(self, team: str, robot_id: int, message: Command) -> None:
         if (team, robot_id) == self.task_robot:
             self.periods.append(message.period_s)
+            self.primitives.append((message.t, message.primitive))
 
     def result(self, invalid_by_node: dict[str, dict[str, int]]) -> dict[str, Any]:
         periods_ms = 1e3 * np.array(self.periods) if self.periods else np.zeros(1)
@@ -138,6 +147,8 @@ class RunMetrics:
             out |= self._stabilize()
         elif self.info.task == "track":
             out |= self._track()
+        elif self.info.task == "intercept":
+            out |= self._intercept()
         return _round(out)
 
     def _stabilize(self) -> dict[str, Any]:
@@ -184,6 +195,52 @@ class RunMetrics:
             "relative_angle_rad": _stats(np.abs(relative_angle[after])),
             "distance_error_m": _stats(np.abs(distance_error[after])),
         }
+
+
+    def _intercept(self) -> dict[str, Any]:
+        """Possession (ball held between the flippers, moving with the robot) and its timing."""
+        params, robot = self.info.robots[0].intercept, self.info.robot
+        if not self.times or len(self.balls) != len(self.times):
+            return {}
+        t = np.array(self.times)
+        pose, velocity = np.array(self.poses), np.array(self.velocities)
+        ball = np.array(self.balls)
+        offset = ball[:, :2] - pose[:, :2]
+        bearing = np.array([wrap_angle(a) for a in np.arctan2(offset[:, 1], offset[:, 0]) - pose[:, 2]])
+        half_angle = math.atan2(robot.flipper_gap_m / 2.0, robot.ball_holding_distance_m)
+        held = ((np.linalg.norm(offset, axis=1) <= robot.ball_holding_distance_m
+                 + params.possession_margin_m)
+                & (np.abs(bearing) <= half_angle)
+                & (np.linalg.norm(ball[:, 2:] - velocity[:, :2], axis=1) < params.relative_speed_m_s))
+        start = first_held(t, held, params.hold_s)
+        at_rest = (held & (np.linalg.norm(velocity[:, :2], axis=1) < params.rest_speed_m_s)
+                   & (np.linalg.norm(ball[:, 2:], axis=1) < params.rest_speed_m_s))
+        stopped = None if start is None else first_held(t, at_rest & (t >= start), 0.0)
+        switches = [{"t": b_t, "from": a, "to": b}
+                    for (_, a), (b_t, b) in zip(self.primitives, self.primitives[1:]) if a != b]
+        braking = next((s["t"] for s in switches if s["to"] == "braking"), math.inf)
+        contacts = np.array(self.ball_contacts)
+        onsets = t[1:][contacts[1:] & ~contacts[:-1]]
+        return {
+            "success": start is not None,
+            "time_s": start,
+            "stopped_s": stopped,
+            "mode_switches": switches,
+            "premature_touches": int(np.count_nonzero(onsets < min(braking, start or math.inf))),
+        }
+
+
+def first_held(t: np.ndarray, condition: np.ndarray, hold_s: float) -> float | None:
+    """Start of the first interval over which `condition` holds for at least `hold_s`."""
+    start = None
+    for time, ok in zip(t, condition):
+        if not ok:
+            start = None
+        elif start is None:
+            start = float(time)
+        if start is not None and time - start >= hold_s - 1e-9:
+            return start
+    return None
 
 
 def tracking_reference(p: np.ndarray, p_o: np.ndarray, v_o: np.ndarray, distance: float,

@@ -33,7 +33,7 @@ Vec3 = tuple[float, float, float]
 TeamName = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
 RobotId = Annotated[int, msgspec.Meta(ge=1, le=99)]
 Clock = Literal["lockstep", "realtime"]
-Task = Literal["stabilize", "track"]
+Task = Literal["stabilize", "track", "intercept"]
 
 
 class _Section(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -96,6 +96,16 @@ class TrackParams(_Section, kw_only=True):
     converge_band_m: Positive = 0.10  # tracking error below which the robot counts as on track
 
 
+class InterceptParams(_Section, kw_only=True):
+    """Ball interception (4.2) and what counts as possession (issue metrics)."""
+
+    mode: Literal["ipng", "tracking"] = "ipng"  # thesis scheme (figure 16) or tracking only
+    possession_margin_m: Positive = 0.03  # ball centre within R_f + this of the robot centre
+    relative_speed_m_s: Positive = 0.3  # ball and robot moving together below this
+    hold_s: Positive = 0.5  # possession must last this long
+    rest_speed_m_s: Positive = 0.05  # robot and ball "at rest" below this
+
+
 class ConfigFiles(_Section, kw_only=True):
     """Configuration files, relative to the scenario file; default: the shipped configs/."""
 
@@ -119,11 +129,14 @@ class Scenario(_Section, kw_only=True):
     target: ObstacleSpec | None = None  # the object the track task follows
     stabilize: StabilizeParams = StabilizeParams()
     track: TrackParams = TrackParams()
+    intercept: InterceptParams = InterceptParams()
     configs: ConfigFiles = ConfigFiles()
 
     def __post_init__(self) -> None:
         if self.task == "stabilize" and self.goal is None:
             raise ValueError("task 'stabilize' needs a [goal] with a pose")
+        if self.task == "intercept" and self.ball is None:
+            raise ValueError("task 'intercept' needs a [ball] (position, velocity)")
         if self.task == "track" and self.target is None:
             raise ValueError("task 'track' needs a [target] (position, velocity, acceleration)")
         for value in (*self.robot.pose, *self.robot.velocity):

@@ -89,6 +89,7 @@ _HALF_PI = 0.5 * math.pi
 _ANGLE_EPS = 1e-9  # rad: how far past an edge a chosen direction is placed
 _SPEED_EPS = 1e-9  # m/s: below this a velocity has no direction
 _SHRINK_EPS = 1e-6  # m: a goal on the slack ring stays just outside its planning disc
+_CORNER = True
 
 
 # ---------------------------------------------------------------------------------------------
@@ -472,7 +473,8 @@ def avoid_velocity(
     if vx is not None and T is not None:
         reach = (params.max_accel_m_s2 * T, min(math.hypot(ux_d, uy_d), params.max_speed_m_s))
     ux, uy, plan = _plan(float(p[0]), float(p[1]), nx, ny, vx, vy, obstacles, params, goal,
-                         reach, math.atan2(uy_d, ux_d) if (ux_d or uy_d) else None)
+                         reach, math.atan2(uy_d, ux_d) if (ux_d or uy_d) else None,
+                         (ux_d, uy_d) if reach is not None else None)
     command = np.array([ux, uy]) if plan.active else np.array([ux_d, uy_d])
     return AvoidanceResult(command, plan.active, plan.blocking, plan.unreachable,
                            plan.diagnostics)
@@ -724,6 +726,7 @@ def _plan(
     px: float, py: float, udx: float, udy: float, vx: float | None, vy: float | None,
     obstacles: Sequence[ObstacleInput], params: AvoidanceParams, goal: Vector | None,
     reach: tuple[float, float] | None, theta_ref: float | None = None,
+    wanted: tuple[float, float] | None = None,
 ) -> tuple[float, float, _Plan]:
     """The whole method on the velocity u_d = (udx, udy); see the module docstring.
 
@@ -732,6 +735,8 @@ def _plan(
     this step, if that velocity is safe too (else the speed of u_d is kept, (5.12)).
     theta_ref: direction the primitive asked for (velocity form: of v_d, when u_d is the
     one-step prediction); "the original direction" of 5.4's moving-obstacle criterion.
+    wanted: v_d itself when u_d is its one-step prediction: if v_d is safe and the robot can
+    swing to it without breaking the margin, it is kept as it is.
     """
     vmax = params.max_speed_m_s
     V = math.hypot(udx, udy)
@@ -791,13 +796,15 @@ def _plan(
         obs[k].stop_short = True
 
     # Blocked directions (steps 1-2).
-    active_obs: list[_Obs] = []
+    active_obs: list[_Obs] = []  # what can block a heading at speed V
+    relevant: list[_Obs] = []  # what can block some velocity (moving: at any speed <= vmax)
     for o in obs:
         if o.stop_short:
             continue
         if o.moving:
-            if o.d - o.r_plan > (V + math.hypot(o.vx, o.vy)) * params.horizon_s:
+            if o.d - o.r_plan > (vmax + math.hypot(o.vx, o.vy)) * params.horizon_s:
                 continue
+            relevant.append(o)
             o.arcs = _moving_arcs(V, o)
             if o.arcs:
                 active_obs.append(o)
@@ -814,6 +821,28 @@ def _plan(
                 o.half = math.acos((o.d * o.d + L * L - o.r_plan * o.r_plan) / (2.0 * o.d * L))
                 o.ell = L
         active_obs.append(o)
+        relevant.append(o)
+
+    if wanted is not None and vx is not None and vy is not None and not separating:
+        wx, wy = wanted
+        W = min(math.hypot(wx, wy), vmax)
+        if W > _SPEED_EPS:
+            tw = math.atan2(wy, wx)
+            cw, sw = math.cos(tw), math.sin(tw)
+            # Swing to v_d at its speed, or else slower (down to braking to a stop) if that is
+            # what keeps the margin: a sharp turn into a gap needs a slower robot.
+            for k in (1.0, 0.5, 0.25, 0.0):
+                if _velocity_blocked(k * W * cw, k * W * sw, relevant):
+                    if k == 1.0:
+                        break  # v_d itself is unsafe: detour (steps 3-4)
+                    continue
+                if _transition_clearance(vx, vy, k * W, tw, obs, params.max_accel_m_s2, L,
+                                         params.horizon_s) < 0.0:
+                    continue
+                if k == 1.0:
+                    return wx, wy, _Plan(False, (), False, AvoidanceDiagnostics(clusters=clusters))
+                diag = AvoidanceDiagnostics(speed_cap_m_s=k * W, clusters=clusters)
+                return k * W * cw, k * W * sw, _Plan(True, (), False, diag)
 
     # Steps 3-4: sweep both ways, pick the cheaper side.
     side, edge_k, gamma = 0, -1, 0.0
@@ -862,7 +891,7 @@ def _plan(
                 enclosed = True
     if blocked and side == 0:
         if any(o.moving for o in active_obs):  # step 5: a new speed as well
-            ux, uy = _escape(udx, udy, active_obs, vmax)
+            ux, uy = _escape(udx, udy, relevant, vmax)
             escaped = True
             swept = sorted(set(swept) | {o.k for o in active_obs if o.arcs})
         else:  # enclosed by static obstacles: stopping is safe, no direction is
@@ -887,6 +916,19 @@ def _plan(
                 c = braking_speed(D, a_b)
                 if c < speed:
                     braking.append(o.k)
+                cap = min(cap, c)
+        if side != 0 and edge_k >= 0 and not obs[edge_k].moving and _CORNER:
+            # Cornering: at the endpoint P the path bends by φ towards T; wrapping round the
+            # disc at radius d_safe needs v² sin²(φ/2) <= a_b d_safe, and the robot must be
+            # able to slow to that speed over the ℓ metres to P.
+            e = obs[edge_k]
+            Px, Py = e.ell * math.cos(heading), e.ell * math.sin(heading)
+            bend = abs(wrap_angle(math.atan2(ty - Py, tx - Px) - heading))
+            sh = math.sin(0.5 * bend)
+            if sh > 1e-6:
+                c = math.sqrt(a_b * e.r_plan / (sh * sh) + 2.0 * a_b * e.ell)
+                if c < speed:
+                    braking.append(e.k)
                 cap = min(cap, c)
         if cap < speed:
             ux, uy = ux * cap / speed, uy * cap / speed
@@ -922,9 +964,9 @@ def _transition_clearance(
     """Least margin (m, < 0: broken) to the hard discs while swinging from v to V e(θ).
 
     The velocity changes at a_max along the chord, taking t = |V e(θ) - v| / a_max; relative
-    to each obstacle the robot moves by (w_0 + w_1) t / 2 meanwhile (w = v - v_O). Checked:
-    the distance over that displacement, then the safety condition (5.1) of the new relative
-    velocity from where the swing ends (within d_goal for static, horizon_s for moving).
+    to each obstacle the robot follows q(τ) = q_0 + w_0 τ + (w_1 - w_0) τ² / (2t) meanwhile
+    (w = v - v_O), checked on four chords of that parabola. Then the safety condition (5.1)
+    of w_1 from where the swing ends (within d_goal for static, horizon_s for moving).
     """
     ux, uy = V * math.cos(theta), V * math.sin(theta)
     t = math.hypot(ux - vx, uy - vy) / a_max
@@ -935,12 +977,20 @@ def _transition_clearance(
         qx, qy = o.d * -math.cos(o.phi), o.d * -math.sin(o.phi)  # robot relative to obstacle
         w0x, w0y = vx - o.vx, vy - o.vy
         w1x, w1y = ux - o.vx, uy - o.vy
-        dx, dy = 0.5 * (w0x + w1x) * t, 0.5 * (w0y + w1y) * t
-        dd = dx * dx + dy * dy
-        s = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(qx * dx + qy * dy) / dd))
-        closest = math.hypot(qx + s * dx, qy + s * dy)
+        closest = o.d
+        if t > 0.0:
+            ax, ay = (w1x - w0x) / t, (w1y - w0y) / t
+            px_, py_ = qx, qy
+            for f in (0.25, 0.5, 0.75, 1.0):
+                tau = f * t
+                nx_ = qx + w0x * tau + 0.5 * ax * tau * tau
+                ny_ = qy + w0y * tau + 0.5 * ay * tau * tau
+                closest = min(closest, _segment_distance(px_, py_, nx_, ny_))
+                px_, py_ = nx_, ny_
+            ex, ey = px_, py_
+        else:
+            ex, ey = qx, qy
         margin = closest - o.r_hard
-        ex, ey = qx + dx, qy + dy
         w1 = math.hypot(w1x, w1y)
         d1 = math.hypot(ex, ey)
         if w1 > _SPEED_EPS and d1 > o.r_hard:
@@ -951,6 +1001,14 @@ def _transition_clearance(
                 margin = min(margin, d1 * abs(math.sin(alpha)) - o.r_hard)
         worst = min(worst, margin)
     return worst
+
+
+def _segment_distance(ax: float, ay: float, bx: float, by: float) -> float:
+    """Distance from the origin to the segment from a to b."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    s = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(ax * dx + ay * dy) / dd))
+    return math.hypot(ax + s * dx, ay + s * dy)
 
 
 def _side_cost(

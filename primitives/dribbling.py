@@ -1,8 +1,9 @@
 """Dribbling (object transport): object controller and hybrid position/force control, section 4.3.
 
-State (`Dribbler`): the orbit reference (θ_ref in rad, ω_ref in rad/s) that the orientation law
-follows, the torque law's e_{n-1} (`TorqueOrientationState`), the last force direction θ_f
-(rad, world; kept while no force is required) and whether the ball has arrived.
+State (`Dribbler`): the object controller's pole λ (rad/s), the orbit reference (θ_ref in rad,
+ω_ref in rad/s) that the orientation law follows, the torque law's e_{n-1}
+(`TorqueOrientationState`), the last force direction θ_f (rad, world; kept while the required
+force is too small to have one) and whether the ball has arrived.
 Inputs per step: the robot's pose (x, y, θ) (m, m, rad, world) and velocity (ẋ, ẏ, ω) (m/s
 world, rad/s); the ball's position p_b (m) and velocity v_b (m/s), world, from perception; the
 ball's goal p_g (m, world); the measured sample period T (s).
@@ -19,7 +20,8 @@ used for θ̈_r); 3.4 (wheel-space limits).
 
 Object controller. u = -K x - f̂_r (4.25), K of (4.26), on x = (p_b - p_g, v_b) gives
 ë = -k_p e - k_d ė (4.27); k_p = λ², k_d = 2λ puts a double pole at s = -λ: critically damped
-(4.28). u (N, world) is the force to apply: the friction f̂_r of (4.2) is compensated.
+(4.28). u (N, world) is the force to apply: the friction f̂_r of (4.2) is compensated, against
+the ball's velocity while it rolls and against the push when it is at rest (`friction_estimate`).
 
 Admissible ball speed and force (`admissible_ball_motion`). While dribbling the ball sits at R_f
 on the robot's x axis, p_r = p_b - R_f (cos θ, sin θ), and the robot orbits the ball at ω = θ̇.
@@ -91,6 +93,7 @@ PLAN_SHARE = 0.9  # a new pole plan uses this share of each limit (`place_pole`)
 _PLAN_GRID = np.linspace(0.0, 12.0, 97)  # samples of λt for `predicted_pull`
 _PULL_TOL = 0.01  # a planned force may turn back by 1% of the friction deceleration (rounding)
 _LAMBDA_FLOOR = 1e-3  # `object_pole` searches λ down to this share of λ_max
+_NEGLIGIBLE_RAD_S2 = 1e-12  # a wheel acceleration this small does not bound a scale factor
 
 
 # ---------------------------------------------------------------------------------------------
@@ -150,8 +153,9 @@ class DribbleParams:
     errors (`orbit_step`); its rate and acceleration limits come from the wheel budget.
     orientation: the torque law (3.43) giving θ̈_r (z-plane poles, section 3.3.2), with α_r
     feed-forward of the orbit reference.
-    friction_speed_m_s: below this ball speed (m/s) friction has no direction of its own (Coulomb
-    friction at rest opposes the push) and the push must overcome it before the ball moves.
+    friction_speed_m_s: v_eps (m/s): below this ball speed friction loses the direction of the
+    ball's velocity (Coulomb friction at rest opposes the push) and the push must overcome it
+    before the ball moves (`friction_estimate`); about C_rr g T, or the velocity noise if larger.
     goal_tolerance_m: within this distance of the goal (m) the ball has arrived and no force is
     asked for, until it is twice as far again: there the PD force is far below the rolling
     resistance it has to overcome, and its direction is set by noise.
@@ -170,15 +174,15 @@ class DribbleParams:
     orientation: TorqueOrientationParams = field(
         default_factory=lambda: TorqueOrientationParams(feed_forward=True)
     )
-    friction_speed_m_s: float = 0.05
+    friction_speed_m_s: float = 0.01
     goal_tolerance_m: float = 0.05
     direction_force_n: float = 0.01
 
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
                      "recovery_distance_rad_s", "recovery_bearing_rad_s",
-                     "recovery_accel_max_m_s2", "orbit_pole_rad_s", "friction_speed_m_s", "goal_tolerance_m",
-                     "direction_force_n"):
+                     "recovery_accel_max_m_s2", "orbit_pole_rad_s", "friction_speed_m_s",
+                     "goal_tolerance_m", "direction_force_n"):
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
             raise ValueError("force_threshold_rad must be below pi")
@@ -383,19 +387,24 @@ def place_pole(
     return planned
 
 
-def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: float) -> Vector:
-    """f̂_r (N, world) of (4.2), compensated by (4.25).
+def rolling_weight(v_b: Vector, v_eps: float) -> float:
+    """w = min(1, |v_b|/v_eps): how much the ball's friction follows its own velocity."""
+    return min(1.0, float(np.linalg.norm(v_b)) / v_eps)
 
-    -C_rr m_b g v_b/|v_b| while the ball rolls (|v_b| ≥ v_eps); slower, its direction blends
-    into -push_dir (friction at rest opposes the motion the push starts), so the compensation
-    also overcomes rolling resistance from rest and the linear model (4.27) holds.
+
+def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: float) -> Vector:
+    """f̂_r (N, world) of (4.2), compensated by (4.25): -C_rr m_b g (w v̂_b + (1 - w) push_dir).
+
+    A rolling ball (|v_b| ≥ v_eps, w = 1) meets friction against its velocity. On a ball at rest
+    friction opposes the motion the push starts (push_dir, a unit vector), so the compensation
+    also overcomes it from rest and the linear model (4.27) holds. In between the two blend:
+    a slow ball braked by the push stops within a moment and meets less friction on average.
     """
     speed = float(np.linalg.norm(v_b))
-    direction = v_b + max(0.0, v_eps - speed) * push_dir
-    n = float(np.linalg.norm(direction))
-    if n == 0.0:
-        return np.zeros(2)
-    return np.asarray(-ball.rolling_resistance * ball.mass_kg * G * direction / n)
+    w = rolling_weight(v_b, v_eps)
+    v_hat = v_b / speed if speed > 0.0 else np.zeros(2)
+    return np.asarray(-ball.rolling_resistance * ball.mass_kg * G
+                      * (w * v_hat + (1.0 - w) * push_dir))
 
 
 def ball_acceleration_estimate(v_b: Vector, ball: BallConfig, T: float) -> Vector:
@@ -624,19 +633,24 @@ def wheel_bounds(
     return lo, hi
 
 
-def largest_fit(base: Vector, part: Vector, lo: Vector, hi: Vector) -> float:
-    """Largest k in [0, 1] with lo ≤ base + k part ≤ hi on every wheel; base must be inside.
+def fit_interval(
+    base: Vector, part: Vector, lo: Vector, hi: Vector
+) -> tuple[float, float] | None:
+    """The k in [0, 1] with lo ≤ base + k part ≤ hi on every wheel, as (k_lo, k_hi), or None.
 
-    A wheel with part_i > 0 bounds k by (hi_i - base_i)/part_i, one with part_i < 0 by
-    (lo_i - base_i)/part_i: both bounds, as ERRATA 4 reads (4.20), here for (4.55).
+    A wheel with part_i > 0 allows k in [(lo_i - base_i)/part_i, (hi_i - base_i)/part_i], one
+    with part_i < 0 the same bounds swapped (both bounds, as ERRATA 4 reads (4.20), here for
+    (4.55)); one with part_i ≈ 0 needs base_i inside already.
     """
-    k = 1.0
+    k_lo, k_hi = 0.0, 1.0
     for b_i, p_i, lo_i, hi_i in zip(base, part, lo, hi, strict=True):
-        if p_i > 0.0:
-            k = min(k, (hi_i - b_i) / p_i)
-        elif p_i < 0.0:
-            k = min(k, (lo_i - b_i) / p_i)
-    return max(0.0, k)
+        if abs(p_i) <= _NEGLIGIBLE_RAD_S2:
+            if not lo_i - _NEGLIGIBLE_RAD_S2 <= b_i <= hi_i + _NEGLIGIBLE_RAD_S2:
+                return None
+            continue
+        a, b = (lo_i - b_i) / p_i, (hi_i - b_i) / p_i
+        k_lo, k_hi = max(k_lo, min(a, b)), min(k_hi, max(a, b))
+    return (k_lo, k_hi) if k_lo <= k_hi else None
 
 
 def limit_to_wheels(
@@ -646,15 +660,23 @@ def limit_to_wheels(
 
     (4.55) gives one K_τ to a_D = a_PD + a_F; giving a_PD priority keeps the robot turning
     towards θ_f (a constraint-compliant motion) and scales only the push unless the orbit itself
-    does not fit. If even a_N does not fit (the ball is faster than admissible) it is scaled too,
-    and k_N < 1 reports it: the constraints will then be violated.
+    does not fit. a_N is kept whole whenever some share of a_PD makes it fit (a wheel at its
+    speed limit allows one sign of acceleration only, so a_N alone may not fit where a_N plus
+    part of the orbit does). Otherwise (the ball is beyond the admissible motion) a_N is scaled
+    too, and k_N < 1 reports that the constraints will be violated.
     """
     w_N, w_PD, w_F = (J @ a / r for a in (parts.a_N, parts.a_PD, parts.a_F))  # (4.17)
-    k_N = largest_fit(np.zeros_like(w_N), w_N, lo, hi)
-    base = k_N * w_N
-    k_PD = largest_fit(base, w_PD, lo, hi)
-    base = base + k_PD * w_PD
-    k_F = largest_fit(base, w_F, lo, hi)
+    with_orbit = fit_interval(w_N, w_PD, lo, hi)
+    if with_orbit is not None:
+        k_N, k_PD = 1.0, with_orbit[1]
+    else:
+        alone = fit_interval(np.zeros_like(w_N), w_N, lo, hi)  # 0 is always inside
+        k_N = alone[1] if alone is not None else 0.0
+        orbit = fit_interval(k_N * w_N, w_PD, lo, hi)
+        k_PD = orbit[1] if orbit is not None else 0.0
+    allk = fit_interval(np.zeros_like(w_N), w_N + w_PD + w_F, lo, hi)
+    k_N = k_PD = k_F = allk[1] if allk else 0.0
+    base = k_N * w_N + k_PD * w_PD
     wheels = np.clip(base + k_F * w_F, lo, hi)  # the clip removes last-bit rounding only
     a_C = k_N * parts.a_N + k_PD * parts.a_PD + k_F * parts.a_F  # (4.56)
     return LimitedCommand(np.asarray(a_C), wheels, k_N, k_PD, k_F)
@@ -756,10 +778,10 @@ class Dribbler:
         # once the push overcomes it, so that share goes with the push (a push scaled by the
         # limits must not make the robot back away from a ball at rest). Left alone: (4.2).
         if push:
-            rolling = min(1.0, float(np.linalg.norm(v_b)) / p.friction_speed_m_s)
-            f_r = friction_estimate(v_b, f / F, ball, p.friction_speed_m_s)
-            a_b = rolling * f_r / ball.mass_kg
-            push_n = max(F_push - (1.0 - rolling) * float(np.linalg.norm(f_r)), 0.0)
+            w = rolling_weight(v_b, p.friction_speed_m_s)
+            rolling = friction_estimate(v_b, np.zeros(2), ball, p.friction_speed_m_s)
+            a_b = rolling / ball.mass_kg  # -C_rr g w v̂_b
+            push_n = max(F_push - (1.0 - w) * ball.rolling_resistance * ball.mass_kg * G, 0.0)
         else:
             a_b, push_n = ball_acceleration_estimate(v_b, ball, T), 0.0
         parts = control_parts(ControlInputs(q, q_dot, vel[:2], a_b, theta_ddot, push_n),

@@ -1,41 +1,50 @@
 """Moving-ball interception: IPNG, point tracking and braking, section 4.2 of the thesis.
 
 State (`Interceptor`): the active `InterceptionMode`, whether the final switch to point tracking
-(t_S2) has happened, the torque orientation controller's e_{n-1} (rad) and the last commanded
-world acceleration (m/s², for the bearing's feed-forward). Everything else is a pure function.
+(t_S2) has happened, the shaped bearing (θ_s rad, ω_s rad/s), the torque orientation
+controller's e_{n-1} (rad) and the last commanded world acceleration (m/s²). Everything else is
+a pure function.
 Inputs: `RobotState` — position p_r (m), orientation θ_r (rad), velocity ṗ_r (m/s) and angular
 velocity ω (rad/s), world frame; `BallState` — position p_b (m), velocity ṗ_b (m/s) and
 acceleration p̈_b (m/s²), world frame, from perception; the measured sample period T (s).
 Output: `InterceptionCommand` — the chassis linear acceleration a = [a_x, a_y] (m/s², ROBOT
 frame) and angular acceleration α (rad/s²) an acceleration-type `Command` carries, always within
-the wheel limits α^a_MAX; the mode; diagnostics (interception point, LOS angle, λ, a_b).
+the wheel limit α^a_MAX as sent; the mode; diagnostics (interception point, LOS, λ, a_b).
 Parameters (`InterceptionParams`): R_f and d_i (m), the navigation constant N, the tracking
-poles λ (rad/s), the braking deceleration K (m/s²), the tolerances of the conditions at I, the
-ball model C_rr, the orientation controller; the wheel limits come as `WheelLimits`.
+pole λ (rad/s), the braking deceleration K (m/s²), the tolerances of the conditions at I, the
+ball model's C_rr, the orientation controller; the wheel limits come as `WheelLimits`.
 
 Thesis: ball model 4.1 (4.1)-(4.3); interception trajectory 4.2.2 (4.4)-(4.6); IPNG 4.2.4
-(4.7)-(4.16); signal conditioning 4.2.5 (4.17)-(4.20); point tracking onto p_i with an
+(4.7)-(4.16); signal conditioning 4.2.5 (4.17)-(4.20), ERRATA 4; point tracking onto p_i with an
 overshoot-free λ 4.2.6 (4.21) with 3.2 (3.28)-(3.30); the switching of 4.2.7 / figure 16 and
-braking (4.23); orientation by the torque controller of 3.3.2 facing the ball (condition 4).
+braking (4.23); orientation by the torque controller of 3.3.2 facing the ball (condition 4);
+saturation 3.4.
 
 Choices (the thesis leaves them open):
-- d_i = R_f + 0.05 m = 0.35 m (ERRATA 8: d_i > R_f, as small as possible). Braking at K from I
-  meets the ball at a relative speed ≈ √(2 (K - C_rr g)(d_i - R_f)): 0.19-0.22 m/s for
-  K = 0.5 m/s² and the balls of sections 6.2 and 7.4, inside δ_v = 0.3 m/s.
-- N = 3 (> 2 for guaranteed interception [31]; 3 is the classical choice: it nulls the LOS
-  rate in finite time without the large early commands of N ≥ 4).
-- K = 0.5 m/s², the deceleration the thesis' t_S3 = 6.87 s -> t_total = 8.50 s implies.
+- d_i = R_f + 0.05 m = 0.35 m (ERRATA 8: d_i > R_f, as small as possible).
+- K = C_rr g + v_c² / (2 (d_i - R_f)) with v_c = 0.2 m/s: braking from I then meets the ball at
+  v_c, inside δ_v = 0.3 m/s. 0.44 m/s² for the ball of section 7.4 (0.55 m/s² for C_rr = 0.015),
+  close to the ≈ 0.46 m/s² the thesis' t_S3 = 6.87 s -> t_total = 8.50 s implies.
+- N = 3 (> 2 for guaranteed interception [31]; the classical choice: the LOS rate falls as
+  θ̇ ∝ r^(N-2), linearly with the range, without the large early commands of N ≥ 4).
 - λ_desired = 1.5 rad/s; λ_max = 1/(10 T) (section 3.2, the validity of the continuous law).
-- t_S2: in IPNG, the robot and ball are predicted one step ahead (robot: the IPNG command held
-  for T; ball: the model of 4.1) and the λ search is run there; if no λ is both overshoot-free
-  and within the wheel limits, tracking takes over now, the last step at which it still can.
+- t_S2: in IPNG, robot and ball are predicted one step ahead (robot: the IPNG command held for T;
+  ball: the model of 4.1) and the λ search is run there with `switch_margin` (10 %) of the wheel
+  budget kept in reserve; if no λ is both overshoot-free and within those limits, tracking
+  takes over now, the last step at which it still can. IPNG is entered (t_S1) only if tracking
+  could still take over after one IPNG step, and left again if V_R < V_B - 0.05 m/s.
 - Overshoot (3.28)-(3.30) is judged per world component as in the thesis, with a tolerance:
-  λ must keep each component's crossing of zero below `overshoot_tol_m` (0 m gives the printed
-  condition λ ≥ -ė(0)/e(0) exactly, with the sign misprint of (3.30) corrected as in
+  λ must keep each component's crossing of zero below `overshoot_tol_m` = 1 cm (0 m gives the
+  condition λ ≥ -ė(0)/e(0), with the sign misprint of (3.30) corrected as in
   `primitives.tracking.overshoots`).
-- The angular acceleration is clipped to a share (25 %) of the wheel budget before the linear
-  part is computed, so (4.18)-(4.20) and (4.21) see the α actually sent, and every command is
-  achievable as sent: the driver's saturation never has to distort it.
+- The angular acceleration is clipped to 25 % of the wheel budget before the linear part is
+  computed, so (4.18)-(4.20) and (4.21) see the α actually sent, and the driver's saturation
+  never has to distort a command.
+- Condition 4: the bearing λ(t) is shaped (`shape_bearing`) to 80 % of that angular budget and
+  to |ω| ≤ min(4 rad/s, 0.5 m/s² / |ṗ_r|) before the torque controller (with α feed-forward)
+  follows it: clipped, the lead law of (3.43) (K = η/T²) overshoots and can keep the robot
+  spinning, and turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of
+  (3.15)), which would take tracking out of its limits.
 - Besides (4.20), a_b also keeps the wheel speeds after one step within ω^a_MAX (an extension:
   accelerating a wheel beyond its speed limit only misleads the one-step prediction).
 - A ball slower than `rest_speed_m_s` has no direction of motion: I is then placed on the
@@ -43,6 +52,8 @@ Choices (the thesis leaves them open):
   final approach to a ball at rest is left to the caller).
 - (4.5)-(4.6) are used as printed (straight path): the term d_i dv̂_b/dt, zero for a ball
   slowed by rolling friction only, is neglected.
+- The ball is not avoided here: figure 12 and section 5.5 put a ball-avoidance block after the
+  control selection; `Interceptor(avoid=...)` takes it (world acceleration in and out).
 """
 
 from __future__ import annotations
@@ -207,6 +218,12 @@ class InterceptionParams:
     rest_speed_m_s: below it the ball has no direction of motion (see the module docstring).
     stop_speed_m_s: braking ends (mode "done") below this robot speed.
     angular_share: the part of α^a_MAX the angular acceleration may take, in [0, 1).
+    switch_margin: the part of α^a_MAX kept in reserve when t_S2 is decided, in [0, 1).
+    speed_hysteresis_m_s: IPNG is left when V_R < V_B - this.
+    ball: the ball model of 4.1 used for the one-step prediction.
+    bearing_rate_limit_rad_s, turn_coupling_m_s2, bearing_gain_rad_s: the shaped bearing turns
+      at most at min(rate limit, coupling / |ṗ_r|), and at gain |ε| near the bearing.
+    orientation: the torque controller of 3.3.2 (with α feed-forward of the shaped bearing).
     """
 
     holding_distance_m: float = 0.30
@@ -253,7 +270,7 @@ class InterceptionParams:
         if self.braking_decel_m_s2 is not None and not self.braking_decel_m_s2 > 0.0:
             raise ValueError(f"K must be > 0 m/s^2, got {self.braking_decel_m_s2!r}")
         if not (math.isfinite(self.speed_hysteresis_m_s) and self.speed_hysteresis_m_s >= 0.0):
-            raise ValueError(f"speed_hysteresis_m_s must be >= 0, got {self.speed_hysteresis_m_s!r}")
+            raise ValueError(f"speed_hysteresis_m_s must be >= 0: {self.speed_hysteresis_m_s!r}")
         if not 0.0 <= self.switch_margin < 1.0:
             raise ValueError(f"switch_margin must be in [0, 1), got {self.switch_margin!r}")
         if not 0.0 <= self.angular_share < 1.0:

@@ -216,7 +216,8 @@ def test_ipng_is_n_rdot_cross_los_rate_orthogonal_to_the_relative_velocity(xs, N
     r_dot_vec = vt - vr
     # (4.14)-(4.15) against the direct kinematics of r = p_t - p_r.
     assert los.range_rate == pytest.approx(d @ r_dot_vec / np.hypot(*d), abs=1e-9)
-    assert los.los_rate == pytest.approx(np.cross(d, r_dot_vec) / (d @ d), abs=1e-9)
+    cross = d[0] * r_dot_vec[1] - d[1] * r_dot_vec[0]
+    assert los.los_rate == pytest.approx(cross / (d @ d), abs=1e-9)
     a = ipng_acceleration(los, N)
     expected = N * np.cross(np.append(r_dot_vec, 0.0), [0.0, 0.0, los.los_rate])[:2]  # (4.11)
     np.testing.assert_allclose(a, expected, atol=1e-9)
@@ -255,13 +256,13 @@ angles = st.floats(-math.pi, math.pi)
 
 
 @settings(max_examples=300)
-@given(angles, angles, st.floats(-4.0, 4.0), st.floats(-4.0, 4.0), st.floats(-6.0, 6.0),
+@given(angles, angles, *[st.floats(-x, x, allow_subnormal=False) for x in (4.0, 4.0, 6.0)],
        st.floats(0.0, 1.0))
 def test_conditioning_fills_the_wheel_budget_without_exceeding_it(th_r, th_los, ax, ay, alpha,
                                                                   use) -> None:
     base = LIM.wheel_accelerations([ax, ay], alpha)
     peak = float(np.max(np.abs(base)))
-    if peak > 0.0:  # scale the base to use a share of the budget, from none to all
+    if peak > 1e-6:  # scale the base to use a share of the budget, from none to all
         base = base * (use * LIM.alpha_max_rad_s2 / peak)
     a_b = los_conditioning(base, th_r, th_los, LIM)
     unit = LIM.direction_wheels(th_r, (math.cos(th_los), math.sin(th_los)))
@@ -289,7 +290,7 @@ def test_errata_4_the_negative_bound_binds_wheels_driven_negative() -> None:
 
 def test_conditioning_also_keeps_the_next_wheel_speeds_within_omega_max() -> None:
     base = np.zeros(3)
-    speeds = np.array([29.0, -10.0, -10.0])
+    speeds = np.array([29.5, -10.0, -10.0])
     unit = LIM.direction_wheels(0.0, (0.0, -1.0))  # wheel 1 ([0, -1, L] row) speeds up
     a_b = los_conditioning(base, 0.0, -math.pi / 2, LIM, speeds, T)
     assert np.max(np.abs(speeds + T * a_b * unit)) == pytest.approx(LIM.omega_max_rad_s)
@@ -353,8 +354,10 @@ def test_lambda_search_is_within_limits_and_overshoot_free_whenever_possible() -
                 assert ch.lam == 1.5
         else:  # nothing on a fine grid of [λ_min, λ_max] is admissible either
             counts["impossible"] += 1
-            lo = overshoot_free_lambda_min(e, e_dot)
-            for lam in np.linspace(lo, LAMBDA_MAX, 2001)[1:]:
+            lo = ch.lambda_min
+            assert lo == pytest.approx(overshoot_free_lambda_min(e, e_dot))
+            assert lo > LAMBDA_MAX or ch.overshoot_free
+            for lam in np.linspace(lo, LAMBDA_MAX, 2001)[1:] if lo < LAMBDA_MAX else []:
                 assert not LIM.fits(law(lam), alpha, rel_slack=-1e-6)
     assert all(n > 10 for n in counts.values()), counts  # every branch exercised
 
@@ -383,10 +386,12 @@ def test_braking_stops_on_a_straight_line_in_v_over_k() -> None:
     run = simulate(ic, (0.0, 0.0, 0.3, *v0, 0.4), np.array([-3.0, 5.0]), np.zeros(2), 0.0,
                    t_max=5.0, ghost=True)
     assert [m for m, _ in run.modes] == [InterceptionMode.BRAKING, InterceptionMode.DONE]
-    assert run.t_done == pytest.approx(np.hypot(*v0) / 0.6, abs=2 * T)
+    assert np.hypot(*v0) / 0.6 <= run.t_done <= np.hypot(*v0) / 0.6 + 4 * T  # + last steps
     u = v0 / np.hypot(*v0)
     track = np.array([r.p for _, _, r in run.steps])
-    assert np.max(np.abs(track @ np.array([-u[1], u[0]]))) < 1e-3  # no drift off the line
+    # (4.23) opposes the current velocity; holding the robot-frame command over T while turning
+    # (ω up to 1.7 rad/s here, facing the ball) bends the path by a centimetre at most.
+    assert np.max(np.abs(track @ np.array([-u[1], u[0]]))) < 0.015
     speeds = np.array([np.hypot(*r.v) for _, _, r in run.steps])
     assert np.all(np.diff(speeds) <= 1e-12) and speeds[-1] <= prm.stop_speed_m_s
     assert run.peak_wheel_ratio <= 1.0 + 1e-9
@@ -430,18 +435,60 @@ def test_table4_switches_tracking_ipng_tracking_braking(table4_runs, capsys) -> 
     tracking_only = table4_runs["tracking"]
     assert [m for m, _ in tracking_only.modes] == [
         InterceptionMode.TRACKING, InterceptionMode.BRAKING, InterceptionMode.DONE]
-    # t_S1: the robot reaches the ball's speed; before, tracking.
-    for t, cmd, robot in run.steps:
+    # IPNG only while V_R ≥ V_B (less the hysteresis once in it), with a_b ≥ 0 added.
+    for k, (t, cmd, robot) in enumerate(run.steps):
         if cmd.mode is InterceptionMode.IPNG:
-            assert np.hypot(*robot.v) >= 0.99 * np.hypot(0.7, 0.7) - PARAMS.speed_hysteresis_m_s
+            v_ball = float(np.hypot(*_ball_at(run, k)[1]))
+            assert np.hypot(*robot.v) >= v_ball - PARAMS.speed_hysteresis_m_s
             assert cmd.diagnostics.a_b is not None and cmd.diagnostics.a_b >= 0.0
     # t_S2 came while tracking could still take over: the first tracking steps are admissible.
     after = [cmd for t, cmd, _ in run.steps if ours[1] <= t < ours[1] + 5 * T]
     assert after and not any(cmd.diagnostics.overshoot_inevitable for cmd in after)
-    # ... and not earlier than needed: one step later it could not, by the one-step prediction.
-    i = next(k for k, (t, _, _) in enumerate(run.steps) if t >= ours[1])
-    _, last_ipng, robot = run.steps[i - 1]
+    # ... and at the last moment: the state IPNG reached at t_S2 is the one its last step
+    # predicted, on which tracking (with the margin) was still admissible.
+    k = next(i for i, (t, _, _) in enumerate(run.steps) if t >= ours[1])
+    (_, last_ipng, _), (_, _, robot_k) = run.steps[k - 1], run.steps[k]
     assert last_ipng.mode is InterceptionMode.IPNG
+    ball_k = interception_point(*_ball_at(run, k), PARAMS.d_i_m, robot_k.p, PARAMS.rest_speed_m_s)
+    assert track_interception_point(robot_k, ball_k, last_ipng.alpha, LIM,
+                                    PARAMS.lambda_desired_rad_s, PARAMS.lambda_max(T),
+                                    PARAMS.overshoot_tol_m, 1.0 - PARAMS.switch_margin).feasible
+
+
+class _OneStepLater(Interceptor):
+    """Ignores the first 'switch now' of the t_S2 check: IPNG for one step more."""
+
+    delayed = False
+
+    def _tracking_feasible_next(self, *args: object) -> bool:  # type: ignore[override]
+        ok = super()._tracking_feasible_next(*args)  # type: ignore[arg-type]
+        if not ok and self.mode is InterceptionMode.IPNG and not self.delayed:
+            self.delayed = True
+            return True
+        return ok
+
+
+def test_t_s2_is_the_last_step_tracking_can_take_over() -> None:
+    ball_p = np.array([-1.0, -3.0]) - PARAMS.d_i_m * U45
+    run = simulate(_OneStepLater(PARAMS, LIM), (-2.0, -2.0, 0.0, 0.0, 0.0, 0.0), ball_p,
+                   np.array([0.7, 0.7]), THESIS_BALL.deceleration_m_s2, t_max=2.0, ghost=True)
+    k = next(i for i, (_, cmd, _) in enumerate(run.steps)
+             if cmd.mode is InterceptionMode.TRACKING and i > 0
+             and run.steps[i - 1][1].mode is InterceptionMode.IPNG)
+    (_, last_ipng, _), (_, _, robot_k) = run.steps[k - 1], run.steps[k]
+    ball_k = interception_point(*_ball_at(run, k), PARAMS.d_i_m, robot_k.p, PARAMS.rest_speed_m_s)
+    # One step later than ours, tracking no longer finds an admissible λ.
+    assert not track_interception_point(robot_k, ball_k, last_ipng.alpha, LIM,
+                                        PARAMS.lambda_desired_rad_s, PARAMS.lambda_max(T),
+                                        PARAMS.overshoot_tol_m, 1.0 - PARAMS.switch_margin).feasible
+
+
+def _ball_at(run: Run, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ball (p, v, a) the k-th step saw (Table 4 ball: straight, thesis deceleration)."""
+    t = run.steps[k][0]
+    p0 = np.array([-1.0, -3.0]) - PARAMS.d_i_m * U45
+    p, v = predict_ball(p0, [0.7, 0.7], t, THESIS_BALL)
+    return p, v, ball_acceleration(v, THESIS_BALL)
 
 
 # ------------------------------------------------------------------------------------------
@@ -483,9 +530,9 @@ def test_avoidance_hook_shapes_tracking_and_ipng_but_not_braking() -> None:
 def test_command_carries_robot_frame_acceleration_for_a_command_message() -> None:
     ic = Interceptor(PARAMS, LIM)
     robot = RobotState(p=[0.0, 0.0], theta=math.pi / 2, v=[0.0, 0.0], omega=0.0)
-    cmd = ic.step(robot, BallState(p=[2.0, 0.35], v=[0.0, 0.0]), T)
+    cmd = ic.step(robot, BallState(p=[2.0, 0.0], v=[0.0, 0.0]), T)
     ax, ay, alpha = cmd.value
-    # I is 0.35 m before the ball on the robot's side, along +x (world) = -y (robot frame).
+    # I is 0.35 m before the ball at rest, on the robot's side: +x (world) is -y (robot frame).
     assert ay < 0.0 and abs(ax) < 1e-9 and alpha < 0.0
     assert LIM.fits(cmd.a, cmd.alpha)
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mermaid_lite.config import RobotConfig
+from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import ObstacleEstimate, RosterEntry
 from mermaid_lite.navigation.actions import GoToPosture, Hold, Status, TrackObject
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
@@ -90,13 +90,15 @@ def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, st
 
 def test_roster_entries_pick_their_behaviour():
     robot, b = RobotConfig(), beliefs(0, (0, 0, 0))
-    idle = behaviour_for(None, robot)
+    idle = behaviour_for(None, robot, BallConfig())
     assert idle.name == "idle" and isinstance(idle.update(b), Hold)
-    stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)), robot)
+    stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)), robot,
+                              BallConfig())
     assert stabilize.name == "stabilize" and isinstance(stabilize.update(b), GoToPosture)
-    track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot)
+    track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot,
+                          BallConfig())
     assert track.name == "track" and isinstance(track.update(b), TrackObject)
-    assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot).name == "idle"
+    assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot, BallConfig()).name == "idle"
 
 
 def _object(t):

@@ -31,7 +31,7 @@ def run_info(setup: Setup, run_id: str, clock: str, seed: int) -> RunInfo:
         team=scenario.robot.team, id=scenario.robot.id, task=scenario.task,
         goal=scenario.goal.pose if scenario.goal else None,
         target_start=scenario.target.position if scenario.target else None,
-        stabilize=scenario.stabilize, track=scenario.track,
+        stabilize=scenario.stabilize, track=scenario.track, intercept=scenario.intercept,
     )
     return RunInfo(
         run_id=run_id, scenario=scenario.name, task=scenario.task, clock=clock, seed=seed,

@@ -10,16 +10,19 @@ from __future__ import annotations
 
 import abc
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 
-from mermaid_lite.config import RobotConfig
+from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
-from mermaid_lite.scenario import StabilizeParams, TrackParams
+from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
+from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
+                                     Interceptor, RobotState)
 from primitives.kinematics import B, wrap_angle
+from primitives.limits import WheelLimits
 from primitives.orientation import (OrientationReference, TorqueOrientationParams,
                                     TorqueOrientationState, VelocityOrientationParams,
                                     face_point, orientation_torque, orientation_velocity)
@@ -47,6 +50,7 @@ class ChassisCommand:
     value: np.ndarray  # (vx, vy, omega) or (ax, ay, alpha)
     priority: Priority = "none"
     primitive: str = ""
+    markers: dict[str, tuple[float, float]] = field(default_factory=dict)  # world frame, viewer
 
 
 class PrimitiveAction(abc.ABC):
@@ -143,6 +147,52 @@ class GoToPosture(PrimitiveAction):
         return Status.RUNNING if self._held_since is None else Status.SUCCESS
 
 
+def _stop(beliefs: Beliefs, priority: Priority, primitive: str) -> ChassisCommand:
+    """Accelerations that bring translation and rotation to rest in about half a second."""
+    v_robot = B(beliefs.theta).T @ beliefs.velocity[:2]
+    value = np.array([*(-v_robot / STOP_TIME_S), -beliefs.velocity[2] / STOP_TIME_S])
+    return ChassisCommand("acceleration", value, priority, primitive=primitive)
+
+
+STOP_TIME_S = 0.5
+
+
+class InterceptBall(PrimitiveAction):
+    """Gain possession of a rolling ball: the control selection of figure 16 (section 4.2),
+    IPNG + point tracking + braking, facing the ball (or tracking only, the thesis' baseline).
+
+    Without a ball estimate it stops. Succeeds when the interceptor has braked to rest.
+    """
+
+    name = "intercept_ball"
+
+    def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig) -> None:
+        self.interceptor = Interceptor(InterceptionParams.from_config(robot, ball),
+                                       WheelLimits.from_robot(robot), mode=params.mode)
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        self.interceptor.initialise()
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        if beliefs.ball is None:
+            return _stop(beliefs, "none", "no ball")
+        ball = beliefs.ball
+        command = self.interceptor.step(
+            RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
+                       omega=float(beliefs.velocity[2])),
+            BallState(p=np.array(ball.position), v=np.array(ball.velocity),
+                      a=np.array(ball.acceleration)),
+            period_s)
+        p_i = command.diagnostics.p_i
+        return ChassisCommand("acceleration", np.array(command.value), "none",
+                              primitive=command.mode.value,
+                              markers={"interception point": (float(p_i[0]), float(p_i[1]))})
+
+    def status(self) -> Status:
+        done = self.interceptor.mode is InterceptionMode.DONE
+        return Status.SUCCESS if done else Status.RUNNING
+
+
 class TrackObject(PrimitiveAction):
     """Follow a moving object at a distance, facing it: point tracking (3.16)/(3.20) of the
     point `distance_m` behind it along its velocity, and torque orientation control (3.43)
@@ -194,8 +244,7 @@ class TrackObject(PrimitiveAction):
         p, theta, omega = beliefs.position, beliefs.theta, float(beliefs.velocity[2])
         v_robot = B(theta).T @ beliefs.velocity[:2]
         if target is None:  # not in sight: stop translating and turning
-            return ChassisCommand("acceleration", np.array([*(-v_robot / 0.5), -omega / 0.5]),
-                                  self.params.priority, primitive="lost")
+            return _stop(beliefs, self.params.priority, "lost")
         self._expected = np.array(target.position) + np.array(target.velocity) * period_s
         ref = self.reference(beliefs, target)
         if self.params.law == "continuous":

@@ -10,9 +10,10 @@ from __future__ import annotations
 import abc
 import numpy as np
 
-from mermaid_lite.config import RobotConfig
+from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import RosterEntry
-from mermaid_lite.navigation.actions import GoToPosture, Hold, PrimitiveAction, TrackObject
+from mermaid_lite.navigation.actions import (GoToPosture, Hold, InterceptBall, PrimitiveAction,
+                                             TrackObject)
 from mermaid_lite.navigation.beliefs import Beliefs
 
 
@@ -35,7 +36,7 @@ class SingleAction(Behaviour):
         return self.action
 
 
-def behaviour_for(entry: RosterEntry | None, robot: RobotConfig) -> Behaviour:
+def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig) -> Behaviour:
     """The behaviour that runs a roster entry's task (idle for robots without one)."""
     if entry is not None and entry.task == "stabilize" and entry.goal is not None:
         goal = np.asarray(entry.goal, dtype=float)
@@ -43,4 +44,6 @@ def behaviour_for(entry: RosterEntry | None, robot: RobotConfig) -> Behaviour:
     if entry is not None and entry.task == "track" and entry.target_start is not None:
         hint = np.asarray(entry.target_start, dtype=float)
         return SingleAction("track", TrackObject(hint, entry.track))
+    if entry is not None and entry.task == "intercept":
+        return SingleAction("intercept", InterceptBall(entry.intercept, robot, ball))
     return SingleAction("idle", Hold())

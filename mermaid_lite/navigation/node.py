@@ -23,7 +23,7 @@ class NavigationNode(RobotNode):
         entry = next(
             (e for e in self.info.robots if e.team == self.team and e.id == self.robot_id), None
         )
-        self.runtime = Runtime(behaviour_for(entry, self.robot), self.info.timing.navigation_period_s)
+        self.runtime = Runtime(behaviour_for(entry, self.robot, self.info.ball), self.info.timing.navigation_period_s)
         self._pose: Pose | None = None
         self._percept: Percept | None = None
         # Seeded, so that a jittered lockstep run stays deterministic.
@@ -70,5 +70,6 @@ class NavigationNode(RobotNode):
             tick=pose.tick, t=pose.t, kind=command.kind,
             value=tuple(float(x) for x in command.value), priority=command.priority,
             period_s=decision.period_s, action=decision.action,
-            behaviour=self.runtime.behaviour.name,
+            behaviour=self.runtime.behaviour.name, primitive=command.primitive,
+            markers=command.markers,
         ))]
