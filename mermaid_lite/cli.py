@@ -141,6 +141,20 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seed", type=int, default=None,
                             help="noise seed (default: the scenario's)")
 
+    batch = commands.add_parser(
+        "batch", help="run many randomised scenarios and summarise them",
+        description="Draw random initial conditions (seeded), run each as a scenario through "
+                    "real processes in lockstep, and write DIR/results.csv, DIR/summary.md "
+                    "(also printed) and DIR/batch.png.")
+    batch.add_argument("kind", choices=("intercept",),
+                       help="intercept: ball 0.3-3 m/s any direction, robot within 6 m, any "
+                            "heading and speed up to 1 m/s, a quarter with a bounce")
+    batch.add_argument("--runs", type=int, default=200, help="runs per variant (default: %(default)s)")
+    batch.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    batch.add_argument("--seed", type=int, default=1, help="case generator seed (default: %(default)s)")
+    batch.add_argument("--variant", action="append", default=[], metavar="NAME",
+                       help="only these variants (intercept: ipng, tracking); default: all")
+
     record = commands.add_parser(
         "record", help="record a run to rerun and metrics",
         description="Subscribe to a run, write DIR/recording.rrd, and DIR/metrics.json and "
@@ -209,6 +223,11 @@ def _dispatch(args: argparse.Namespace) -> int:
                          clock=args.clock or setup.scenario.clock,
                          seed=setup.scenario.seed if args.seed is None else args.seed,
                          expect=tuple(args.expect), cfg=cfg)
+    if args.command == "batch":
+        from mermaid_lite.batch import run_batch
+
+        print(run_batch(args.kind, args.runs, args.out, args.seed, tuple(args.variant)))
+        return 0
     if args.command == "experiment":
         from mermaid_lite.experiments import run_experiment
 

@@ -354,29 +354,43 @@ def braking_speed(distance_m: float, decel_m_s2: float) -> float:
 # Clusters (5.3) and unreachable goals
 
 
-def obstacle_clusters(
+def overlap_graph(
     centres: Sequence[tuple[float, float]], d_safe: Sequence[float]
-) -> list[tuple[int, ...]]:
-    """Groups of discs connected by overlaps (|c_i - c_j| < d_safe_i + d_safe_j), sorted."""
+) -> list[list[int]]:
+    """Adjacency lists of the discs that overlap: |c_i - c_j| < d_safe_i + d_safe_j (5.3)."""
     n = len(centres)
-    parent = list(range(n))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
+    adj: list[list[int]] = [[] for _ in range(n)]
     for i in range(n):
         xi, yi = centres[i]
+        ri = d_safe[i]
         for j in range(i + 1, n):
             xj, yj = centres[j]
-            if math.hypot(xi - xj, yi - yj) < d_safe[i] + d_safe[j]:
-                parent[find(i)] = find(j)
-    groups: dict[int, list[int]] = {}
-    for i in range(n):
-        groups.setdefault(find(i), []).append(i)
-    return sorted(tuple(g) for g in groups.values())
+            if math.hypot(xi - xj, yi - yj) < ri + d_safe[j]:
+                adj[i].append(j)
+                adj[j].append(i)
+    return adj
+
+
+def obstacle_clusters(
+    centres: Sequence[tuple[float, float]], d_safe: Sequence[float],
+    adjacency: Sequence[Sequence[int]] | None = None,
+) -> list[tuple[int, ...]]:
+    """Groups of discs connected by overlaps (the clusters of 5.3), sorted."""
+    adj = overlap_graph(centres, d_safe) if adjacency is None else adjacency
+    seen = [False] * len(centres)
+    groups = []
+    for root in range(len(centres)):
+        if seen[root]:
+            continue
+        seen[root] = True
+        group = [root]
+        for i in group:
+            for j in adj[i]:
+                if not seen[j]:
+                    seen[j] = True
+                    group.append(j)
+        groups.append(tuple(sorted(group)))
+    return sorted(groups)
 
 
 def cluster_separates(
@@ -385,6 +399,7 @@ def cluster_separates(
     members: Sequence[int],
     a: tuple[float, float],
     b: tuple[float, float],
+    adjacency: Sequence[Sequence[int]] | None = None,
 ) -> bool:
     """Does a loop in the union of the cluster's discs separate points a and b?
 
@@ -398,17 +413,10 @@ def cluster_separates(
     m = list(members)
     if len(m) < 3:
         return False
-    adj: dict[int, list[int]] = {i: [] for i in m}
-    n_edges = 0
-    for u, i in enumerate(m):
-        xi, yi = centres[i]
-        for j in m[u + 1:]:
-            xj, yj = centres[j]
-            if math.hypot(xi - xj, yi - yj) < d_safe[i] + d_safe[j]:
-                adj[i].append(j)
-                adj[j].append(i)
-                n_edges += 1
-    if n_edges < len(m):  # a connected graph with no cycle is a tree
+    inside = set(m)
+    full = overlap_graph(centres, d_safe) if adjacency is None else adjacency
+    adj = {i: [j for j in full[i] if j in inside] for i in m}
+    if sum(len(v) for v in adj.values()) // 2 < len(m):  # connected, no cycle: a tree
         return False
     bear_a = {i: math.atan2(centres[i][1] - a[1], centres[i][0] - a[0]) for i in m}
     bear_b = {i: math.atan2(centres[i][1] - b[1], centres[i][0] - b[0]) for i in m}
@@ -555,7 +563,7 @@ class _Obs:
     """One obstacle seen from p, precomputed once per call (plain floats: this runs at 25 Hz)."""
 
     __slots__ = ("k", "cx", "cy", "vx", "vy", "moving", "r_hard", "r_plan", "d", "phi",
-                 "beta", "half", "ell", "arcs", "stop_short")
+                 "beta", "half", "ell", "arcs", "stop_short", "nbrs")
 
     def __init__(self, k: int, cx: float, cy: float, vx: float, vy: float, moving: bool,
                  r_hard: float, r_plan: float) -> None:
@@ -564,6 +572,7 @@ class _Obs:
         self.d = self.phi = self.beta = self.half = self.ell = 0.0
         self.arcs: list[tuple[float, float]] = []  # moving: blocked (start, width) on |v| = V
         self.stop_short = False
+        self.nbrs: frozenset[int] = frozenset()  # static obstacles overlapping this one
 
 
 def unpack_obstacle(o: ObstacleInput) -> tuple[float, float, float, float, float]:
@@ -651,10 +660,8 @@ def _sweep(
                 if abs(alpha) >= o.half - 1e-12:
                     continue
                 if edge is not None and not edge.moving and o is not edge:
-                    connected = (math.hypot(o.cx - edge.cx, o.cy - edge.cy)
-                                 < o.r_plan + edge.r_plan)
-                    if not connected and entry_distance(o.d, alpha, o.r_plan) >= ell:
-                        continue
+                    if o.k not in edge.nbrs and entry_distance(o.d, alpha, o.r_plan) >= ell:
+                        continue  # not connected, and entered only beyond the endpoint
                 adv = o.half - sign * alpha
             if adv > best_adv:
                 best_adv, best = adv, o
@@ -785,12 +792,15 @@ def _plan(
     if static:
         centres = [(o.cx, o.cy) for o in static]
         radii = [o.r_plan for o in static]
-        groups = obstacle_clusters(centres, radii)
+        adj = overlap_graph(centres, radii)
+        for i, o in enumerate(static):
+            o.nbrs = frozenset(static[j].k for j in adj[i])
+        groups = obstacle_clusters(centres, radii, adj)
         clusters = tuple(tuple(static[i].k for i in g) for g in groups)
         if goal is not None:
             for g, ks in zip(groups, clusters):
                 if any(k in goal_inside for k in ks) or cluster_separates(
-                        centres, radii, g, (gx, gy), (px, py)):
+                        centres, radii, g, (gx, gy), (px, py), adj):
                     separating = separating + ks
     for k in separating:
         obs[k].stop_short = True
@@ -978,18 +988,17 @@ def _transition_clearance(
         w0x, w0y = vx - o.vx, vy - o.vy
         w1x, w1y = ux - o.vx, uy - o.vy
         closest = o.d
-        if t > 0.0:
+        ex, ey = qx + 0.5 * (w0x + w1x) * t, qy + 0.5 * (w0y + w1y) * t  # where the swing ends
+        if t > 0.0 and o.d - o.r_hard < max(math.hypot(w0x, w0y), math.hypot(w1x, w1y)) * t:
             ax, ay = (w1x - w0x) / t, (w1y - w0y) / t
             px_, py_ = qx, qy
-            for f in (0.25, 0.5, 0.75, 1.0):
+            for f in (0.25, 0.5, 0.75):
                 tau = f * t
                 nx_ = qx + w0x * tau + 0.5 * ax * tau * tau
                 ny_ = qy + w0y * tau + 0.5 * ay * tau * tau
                 closest = min(closest, _segment_distance(px_, py_, nx_, ny_))
                 px_, py_ = nx_, ny_
-            ex, ey = px_, py_
-        else:
-            ex, ey = qx, qy
+            closest = min(closest, _segment_distance(px_, py_, ex, ey))
         margin = closest - o.r_hard
         w1 = math.hypot(w1x, w1y)
         d1 = math.hypot(ex, ey)

@@ -674,9 +674,9 @@ def limit_to_wheels(
         k_N = alone[1] if alone is not None else 0.0
         orbit = fit_interval(k_N * w_N, w_PD, lo, hi)
         k_PD = orbit[1] if orbit is not None else 0.0
-    allk = fit_interval(np.zeros_like(w_N), w_N + w_PD + w_F, lo, hi)
-    k_N = k_PD = k_F = allk[1] if allk else 0.0
     base = k_N * w_N + k_PD * w_PD
+    push = fit_interval(base, w_F, lo, hi)
+    k_F = push[1] if push is not None else 0.0
     wheels = np.clip(base + k_F * w_F, lo, hi)  # the clip removes last-bit rounding only
     a_C = k_N * parts.a_N + k_PD * parts.a_PD + k_F * parts.a_F  # (4.56)
     return LimitedCommand(np.asarray(a_C), wheels, k_N, k_PD, k_F)

@@ -141,24 +141,28 @@ def closed_loop(
     start: Sequence[float], goal: Sequence[float], obstacles: Sequence[Obstacle],
     controller: Controller, body: Body = Body(), t_max: float = 15.0,
 ) -> Run:
-    """Run the loop; obstacles move at constant velocity from their t = 0 positions."""
+    """Run the loop; obstacles move at constant velocity from their t = 0 positions.
+
+    Ends at t_max, or once settled at the goal with no moving obstacle able to come near.
+    """
     p, v, g = np.array(start, float), np.zeros(2), np.array(goal, float)
     c0 = np.array([o.position for o in obstacles], float).reshape(-1, 2)
     vo = np.array([o.velocity for o in obstacles], float).reshape(-1, 2)
     rad = np.array([o.radius for o in obstacles], float)
-    moving = np.hypot(vo[:, 0], vo[:, 1]) > 0.0
+    n_obs = len(rad)
+    vel = [(float(vo[k, 0]), float(vo[k, 1])) for k in range(n_obs)]
+    moving = [k for k in range(n_obs) if vel[k] != (0.0, 0.0)]
     dt = T / SUBSTEPS
-    t, path, min_clear, max_change = 0.0, 0.0, math.inf, 0.0
-    positions, unreachable = [p.copy()], []
+    t, max_change = 0.0, 0.0
+    positions, path_pts, unreachable = [p.copy()], [p.copy()], []
     u_prev = None
-    for _ in range(int(round(t_max / T))):
+    for n in range(int(round(t_max / T))):
         now = c0 + vo * t
-        obs = [Obstacle((now[k, 0], now[k, 1]), (vo[k, 0], vo[k, 1]), rad[k])
-               for k in range(len(rad))]
+        obs = [((now[k, 0], now[k, 1]), vel[k], rad[k]) for k in range(n_obs)]
         kind, u, res = controller(p, v, g, obs)
         unreachable.append(res.unreachable)
         if u_prev is not None:
-            max_change = max(max_change, float(np.hypot(*(u - u_prev))))
+            max_change = max(max_change, math.hypot(u[0] - u_prev[0], u[1] - u_prev[1]))
         u_prev = u
         for _ in range(SUBSTEPS):
             if kind == "velocity":  # a velocity servo limited in acceleration
@@ -166,39 +170,40 @@ def closed_loop(
             else:
                 a = _clip(u, body.a_max)
             v_next = _clip(v + a * dt, body.v_max)
-            p_next = p + 0.5 * (v + v_next) * dt
-            if len(rad):
-                min_clear = min(min_clear, _min_clearance(
-                    p - (c0 + vo * t), p_next - (c0 + vo * (t + dt)), rad, body.radius_m))
-            path += float(np.hypot(*(p_next - p)))
-            p, v, t = p_next, v_next, t + dt
+            p = p + 0.5 * (v + v_next) * dt
+            v = v_next
+            path_pts.append(p)
+        t = (n + 1) * T
         positions.append(p.copy())
-        settled = np.hypot(*(p - g)) < 0.5 * ARRIVED_M and np.hypot(*v) < 0.02
-        if settled and not _any_approaching(p, c0 + vo * t, vo[moving] if moving.any() else vo[:0]):
-            break
-    return Run(np.array(positions), min_clear, float(np.hypot(*(p - g))), float(np.hypot(*v)),
-               path, tuple(unreachable), max_change)
+        if math.hypot(*(p - g)) < 0.5 * ARRIVED_M and math.hypot(*v) < 0.02:
+            if not any(_may_come_near(p, now[k] + vo[k] * T, vo[k]) for k in moving):
+                break
+    pts = np.array(path_pts)
+    steps = np.diff(pts, axis=0)
+    return Run(np.array(positions), _min_clearance(pts, c0, vo, rad, dt, body.radius_m),
+               float(np.hypot(*(p - g))), float(np.hypot(*v)),
+               float(np.hypot(steps[:, 0], steps[:, 1]).sum()), tuple(unreachable), max_change)
 
 
-def _min_clearance(q0: np.ndarray, q1: np.ndarray, rad: np.ndarray, body: float) -> float:
-    """Least surface gap over a substep: relative positions move linearly from q0 to q1."""
-    d = q1 - q0
-    dd = np.einsum("ij,ij->i", d, d)
-    s = np.where(dd > 0, np.clip(-np.einsum("ij,ij->i", q0, d) / np.where(dd > 0, dd, 1), 0, 1), 0)
-    closest = q0 + s[:, None] * d
-    return float(np.min(np.hypot(closest[:, 0], closest[:, 1]) - rad - body))
+def _min_clearance(pts: np.ndarray, c0: np.ndarray, vo: np.ndarray, rad: np.ndarray,
+                   dt: float, body: float) -> float:
+    """Least surface gap over the run; between samples robot and obstacles move linearly."""
+    if not len(rad):
+        return math.inf
+    times = dt * np.arange(len(pts))
+    rel = pts[:, None, :] - (c0[None, :, :] + vo[None, :, :] * times[:, None, None])
+    q0, d = rel[:-1], rel[1:] - rel[:-1]
+    dd = np.einsum("tki,tki->tk", d, d)
+    s = np.clip(-np.einsum("tki,tki->tk", q0, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    closest = q0 + s[..., None] * d
+    gap = np.hypot(closest[..., 0], closest[..., 1]) - rad[None, :] - body
+    return float(gap.min())
 
 
-def _any_approaching(p: np.ndarray, centres: np.ndarray, vo: np.ndarray) -> bool:
-    """Could a moving obstacle still come within 3 m of p? (ends a settled run early)."""
-    if not len(vo):
-        return False
-    rel = p - centres[-len(vo):] if len(vo) == len(centres) else None
-    if rel is None:
-        return True
-    closing = np.einsum("ij,ij->i", rel, vo) > 0
-    far = np.hypot(rel[:, 0], rel[:, 1]) > 3.0
-    return bool(np.any(closing | ~far))
+def _may_come_near(p: np.ndarray, centre: np.ndarray, velocity: np.ndarray) -> bool:
+    """Could this moving obstacle still come within 3 m of p? (ends a settled run early)."""
+    rel = p - centre
+    return bool(rel @ velocity > 0.0 or np.hypot(*rel) < 3.0)
 
 
 def _crossing(x_cross: float, speed: float, robot_time_s: float, lead_s: float,

@@ -20,7 +20,7 @@ from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
-                                     Interceptor, RobotState)
+                                     Interceptor, RobotState, ball_acceleration, predict_ball)
 from primitives.kinematics import B, wrap_angle
 from primitives.limits import WheelLimits
 from primitives.orientation import (OrientationReference, TorqueOrientationParams,
@@ -161,28 +161,44 @@ class InterceptBall(PrimitiveAction):
     """Gain possession of a rolling ball: the control selection of figure 16 (section 4.2),
     IPNG + point tracking + braking, facing the ball (or tracking only, the thesis' baseline).
 
-    Without a ball estimate it stops. Succeeds when the interceptor has braked to rest.
+    When perception loses the ball (out of the camera's range) the last estimate is carried on
+    with the ball model of 4.1 for `MEMORY_S`; with none at all the robot stops and waits.
+    Succeeds when the interceptor has braked to rest.
     """
 
     name = "intercept_ball"
+    MEMORY_S = 3.0
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig) -> None:
-        self.interceptor = Interceptor(InterceptionParams.from_config(robot, ball),
-                                       WheelLimits.from_robot(robot), mode=params.mode)
+        self.params = InterceptionParams.from_config(robot, ball)
+        self.interceptor = Interceptor(self.params, WheelLimits.from_robot(robot),
+                                       mode=params.mode)
+        self._last_seen: tuple[float, BallState] | None = None
 
     def initialise(self, beliefs: Beliefs) -> None:
         self.interceptor.initialise()
 
+    def _ball(self, beliefs: Beliefs) -> BallState | None:
+        """The ball now: perceived, or predicted from the last estimate."""
+        if beliefs.ball is not None:
+            ball = beliefs.ball
+            state = BallState(p=np.array(ball.position), v=np.array(ball.velocity),
+                              a=np.array(ball.acceleration))
+            self._last_seen = (beliefs.t, state)
+            return state
+        if self._last_seen is None or beliefs.t - self._last_seen[0] > self.MEMORY_S:
+            return None
+        seen_at, seen = self._last_seen
+        p, v = predict_ball(seen.p, seen.v, beliefs.t - seen_at, self.params.ball)
+        return BallState(p=p, v=v, a=ball_acceleration(v, self.params.ball))
+
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
-        if beliefs.ball is None:
+        ball = self._ball(beliefs)
+        if ball is None:
             return _stop(beliefs, "none", "no ball")
-        ball = beliefs.ball
         command = self.interceptor.step(
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
-                       omega=float(beliefs.velocity[2])),
-            BallState(p=np.array(ball.position), v=np.array(ball.velocity),
-                      a=np.array(ball.acceleration)),
-            period_s)
+                       omega=float(beliefs.velocity[2])), ball, period_s)
         p_i = command.diagnostics.p_i
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,
