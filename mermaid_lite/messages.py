@@ -16,7 +16,7 @@ from typing import Annotated, Literal, TypeVar
 import msgspec
 
 from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
-from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
+from mermaid_lite.scenario import Goal, InterceptParams, StabilizeParams, TrackParams
 
 SCHEMA_VERSION = 1
 
@@ -238,7 +238,7 @@ class RosterEntry(msgspec.Struct, frozen=True, kw_only=True):
     team: str
     id: int
     task: str  # a scenario task ("stabilize", ...) or "idle"
-    goal: Vec3 | None = None  # world frame
+    goal: Goal | None = None  # world frame
     target_start: Vec2 | None = None  # where the object to track starts (a hint, world frame)
     stabilize: StabilizeParams = StabilizeParams()
     track: TrackParams = TrackParams()

@@ -153,10 +153,10 @@ class RunMetrics:
 
     def _stabilize(self) -> dict[str, Any]:
         entry = self.info.robots[0]
-        if not self.times or entry.goal is None:
+        if not self.times or entry.goal is None or entry.goal.pose is None:
             return {}
         t = np.array(self.times)
-        error = np.array(self.poses) - np.array(entry.goal)
+        error = np.array(self.poses) - np.array(entry.goal.pose)
         error[:, 2] = heading_error(error[:, 2])
         band = entry.stabilize.settle_band
         settling = {axis: settling_time(t, error[:, i], band) for i, axis in enumerate(AXES)}

@@ -48,7 +48,18 @@ class RobotStart(_Section, kw_only=True):
 
 
 class Goal(_Section, kw_only=True):
-    pose: Vec3  # x, y (m), theta (rad), world frame
+    """A posture (`pose`) or, where the heading does not matter, a `position` (world frame)."""
+
+    pose: Vec3 | None = None  # x, y (m), theta (rad)
+    position: Vec2 | None = None  # x, y (m)
+
+    def __post_init__(self) -> None:
+        if (self.pose is None) == (self.position is None):
+            raise ValueError("give exactly one of pose = [x, y, theta] or position = [x, y]")
+
+    @property
+    def xy(self) -> Vec2:
+        return self.position if self.pose is None else (self.pose[0], self.pose[1])
 
 
 class BallStart(_Section, kw_only=True):
@@ -133,7 +144,7 @@ class Scenario(_Section, kw_only=True):
     configs: ConfigFiles = ConfigFiles()
 
     def __post_init__(self) -> None:
-        if self.task == "stabilize" and self.goal is None:
+        if self.task == "stabilize" and (self.goal is None or self.goal.pose is None):
             raise ValueError("task 'stabilize' needs a [goal] with a pose")
         if self.task == "intercept" and self.ball is None:
             raise ValueError("task 'intercept' needs a [ball] (position, velocity)")
@@ -231,7 +242,7 @@ def _check_inside_field(setup: Setup, path: Path) -> None:
     half_y = setup.field.width_m / 2 + setup.field.margin_m
     points = {"robot.pose": setup.scenario.robot.pose[:2]}
     if setup.scenario.goal is not None:
-        points["goal.pose"] = setup.scenario.goal.pose[:2]
+        points["goal"] = setup.scenario.goal.xy
     if setup.scenario.ball is not None:
         points["ball.position"] = setup.scenario.ball.position
     for i, obstacle in enumerate(setup.scenario.obstacles):

@@ -550,29 +550,40 @@ def _flood_reachable(start: np.ndarray, goal: np.ndarray, static: Sequence[Obsta
 
 
 def random_layout(rng: np.random.Generator) -> Layout:
-    """1-10 obstacles of radius 0.2-0.3 m near a 3-6 m path; ~30 % moving at 0.5-2 m/s, each
-    timed to cross the path near when the robot gets there. Start and goal keep clear of the
-    planning discs; static pairs whose gap is within 5 cm of passable are redrawn (ambiguous)."""
+    """1-10 obstacles of radius 0.2-0.3 m near a 3-6 m path; 40 % moving at 0.5-2 m/s, each
+    timed to cross the path near when the robot gets there. One layout in eight also rings
+    the goal with 6-7 obstacles, some with a way in, some without. Start and goal keep clear
+    of the planning discs; static pairs whose gap is within 5 cm of passable are redrawn
+    (there the answer would hang on the grid of the oracle)."""
     r_plan_extra = PARAMS.body_radius_m + PARAMS.safety_margin_m + PARAMS.slack_m
     while True:
         length, psi = rng.uniform(3.0, 6.0), rng.uniform(-math.pi, math.pi)
-        e, nrm = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
+        e = np.array([math.cos(psi), math.sin(psi)])
+        nrm = np.array([-e[1], e[0]])
         start, goal = np.zeros(2), length * e
         obstacles: list[Obstacle] = []
+        if rng.random() < 0.125:
+            n_ring, phase = int(rng.integers(6, 8)), rng.uniform(0, 2 * math.pi)
+            skip = int(rng.integers(0, n_ring)) if rng.random() < 0.5 else -1
+            for k in range(n_ring):
+                if k != skip:
+                    a = phase + 2 * math.pi * k / n_ring
+                    c = goal + 1.05 * np.array([math.cos(a), math.sin(a)])
+                    obstacles.append(Obstacle((c[0], c[1]), (0.0, 0.0), 0.25))
         for _ in range(int(rng.integers(1, 11))):
             r = rng.uniform(0.2, 0.3)
-            if rng.random() < 0.3:
+            if rng.random() < 0.4:
                 speed = rng.uniform(0.5, 2.0)
-                s = rng.uniform(0.3, 0.8) * length
-                cross = rng.uniform(math.radians(45), math.radians(135)) * rng.choice([-1, 1])
+                s = rng.uniform(0.2, 0.9) * length
+                cross = rng.uniform(math.radians(30), math.radians(150)) * rng.choice([-1, 1])
                 direction = math.cos(cross) * e + math.sin(cross) * nrm
-                t_c = s / 1.8 + rng.uniform(-0.5, 0.5)
+                t_c = s / 1.8 + rng.uniform(-0.7, 0.7)
                 c = s * e - speed * t_c * direction
                 if np.hypot(*c) < 1.5 + r_plan_extra + r:
-                    continue
+                    continue  # no obstacle starts on top of the robot
                 obstacles.append(Obstacle((c[0], c[1]), tuple(speed * direction), r))
             else:
-                c = rng.uniform(0.15, 0.9) * length * e + rng.normal(0.0, 0.5) * nrm
+                c = rng.uniform(0.15, 0.9) * length * e + rng.normal(0.0, 0.4) * nrm
                 if min(np.hypot(*(c - start)), np.hypot(*(c - goal))) < r + r_plan_extra + 0.05:
                     continue
                 obstacles.append(Obstacle((c[0], c[1]), (0.0, 0.0), r))
@@ -590,7 +601,7 @@ def random_layout(rng: np.random.Generator) -> Layout:
 def random_batch() -> list[tuple[Layout, Run]]:
     rng = np.random.default_rng(20080707)
     out = []
-    for _ in range(120):
+    for _ in range(200):
         layout = random_layout(rng)
         run = closed_loop(layout.start, layout.goal, layout.obstacles, stabilize_velocity(),
                           t_max=20.0)
@@ -600,16 +611,24 @@ def random_batch() -> list[tuple[Layout, Run]]:
 
 def test_random_batch(random_batch: list[tuple[Layout, Run]]) -> None:
     reachable = [(lay, run) for lay, run in random_batch if lay.reachable]
-    arrived = sum(run.arrived for _, run in reachable)
+    arrived = [(lay, run) for lay, run in reachable if run.arrived]
     clearances = [run.min_clearance for _, run in random_batch]
-    rate = arrived / len(reachable)
-    print(f"\nrandom batch: {len(random_batch)} layouts, {len(reachable)} reachable, "
-          f"arrival {rate:.1%}, min clearance {min(clearances):.3f} m "
-          f"(margin {PARAMS.safety_margin_m} m)")
+    rate = len(arrived) / len(reachable)
+    ratio = np.median([run.path_length / np.hypot(*(lay.goal - lay.start))
+                       for lay, run in arrived])
+    n_moving = sum(o.velocity != (0.0, 0.0) for lay, _ in random_batch for o in lay.obstacles)
+    print(f"\nrandom batch: {len(random_batch)} layouts ({n_moving} moving obstacles), "
+          f"{len(reachable)} reachable, arrival {rate:.1%}, min clearance "
+          f"{min(clearances):.3f} m (margin {PARAMS.safety_margin_m} m), median path / "
+          f"straight line {ratio:.2f}")
     violations = [c for c in clearances if c < PARAMS.safety_margin_m - VIOLATION_TOL_M]
     assert not violations, violations
     assert rate >= 0.95
     assert len(reachable) >= 100
+    # Unreachable goals: reported from the first tick, and the robot stops outside.
+    for lay, run in random_batch:
+        if not lay.reachable:
+            assert all(run.unreachable) and run.final_speed < 0.05
 
 
 def test_random_batch_reachability_agrees_with_the_oracle(

@@ -9,7 +9,7 @@ from mermaid_lite.navigation.actions import GoToPosture, Hold, Status, TrackObje
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
-from mermaid_lite.scenario import StabilizeParams, TrackParams
+from mermaid_lite.scenario import Goal, StabilizeParams, TrackParams
 from plant import drive
 from primitives.kinematics import discrete_position_step, wrap_angle
 
@@ -92,7 +92,8 @@ def test_roster_entries_pick_their_behaviour():
     robot, b = RobotConfig(), beliefs(0, (0, 0, 0))
     idle = behaviour_for(None, robot, BallConfig())
     assert idle.name == "idle" and isinstance(idle.update(b), Hold)
-    stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize", goal=(0, 0, 0)), robot,
+    stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize",
+                                          goal=Goal(pose=(0, 0, 0))), robot,
                               BallConfig())
     assert stabilize.name == "stabilize" and isinstance(stabilize.update(b), GoToPosture)
     track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot,

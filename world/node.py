@@ -29,7 +29,7 @@ def run_info(setup: Setup, run_id: str, clock: str, seed: int) -> RunInfo:
     scenario = setup.scenario
     task_robot = RosterEntry(
         team=scenario.robot.team, id=scenario.robot.id, task=scenario.task,
-        goal=scenario.goal.pose if scenario.goal else None,
+        goal=scenario.goal,
         target_start=scenario.target.position if scenario.target else None,
         stabilize=scenario.stabilize, track=scenario.track, intercept=scenario.intercept,
     )

@@ -38,8 +38,8 @@ class SingleAction(Behaviour):
 
 def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig) -> Behaviour:
     """The behaviour that runs a roster entry's task (idle for robots without one)."""
-    if entry is not None and entry.task == "stabilize" and entry.goal is not None:
-        goal = np.asarray(entry.goal, dtype=float)
+    if entry is not None and entry.task == "stabilize" and entry.goal and entry.goal.pose:
+        goal = np.asarray(entry.goal.pose, dtype=float)
         return SingleAction("stabilize", GoToPosture(goal, entry.stabilize, robot))
     if entry is not None and entry.task == "track" and entry.target_start is not None:
         hint = np.asarray(entry.target_start, dtype=float)
