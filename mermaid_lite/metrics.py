@@ -149,6 +149,8 @@ class RunMetrics:
             out |= self._track()
         elif self.info.task == "intercept":
             out |= self._intercept()
+        elif self.info.task == "dribble":
+            out |= self._dribble()
         return _round(out)
 
     def _stabilize(self) -> dict[str, Any]:
@@ -197,20 +199,25 @@ class RunMetrics:
         }
 
 
+    def _between_flippers(self, margin_m: float) -> np.ndarray:
+        """Per tick: the ball centre within R_f + margin of the robot centre, inside the flippers."""
+        robot = self.info.robot
+        pose, ball = np.array(self.poses), np.array(self.balls)
+        offset = ball[:, :2] - pose[:, :2]
+        bearing = np.array([wrap_angle(a) for a in
+                            np.arctan2(offset[:, 1], offset[:, 0]) - pose[:, 2]])
+        half_angle = math.atan2(robot.flipper_gap_m / 2.0, robot.ball_holding_distance_m)
+        return ((np.linalg.norm(offset, axis=1) <= robot.ball_holding_distance_m + margin_m)
+                & (np.abs(bearing) <= half_angle))
+
     def _intercept(self) -> dict[str, Any]:
         """Possession (ball held between the flippers, moving with the robot) and its timing."""
-        params, robot = self.info.robots[0].intercept, self.info.robot
+        params = self.info.robots[0].intercept
         if not self.times or len(self.balls) != len(self.times):
             return {}
         t = np.array(self.times)
-        pose, velocity = np.array(self.poses), np.array(self.velocities)
-        ball = np.array(self.balls)
-        offset = ball[:, :2] - pose[:, :2]
-        bearing = np.array([wrap_angle(a) for a in np.arctan2(offset[:, 1], offset[:, 0]) - pose[:, 2]])
-        half_angle = math.atan2(robot.flipper_gap_m / 2.0, robot.ball_holding_distance_m)
-        held = ((np.linalg.norm(offset, axis=1) <= robot.ball_holding_distance_m
-                 + params.possession_margin_m)
-                & (np.abs(bearing) <= half_angle)
+        velocity, ball = np.array(self.velocities), np.array(self.balls)
+        held = (self._between_flippers(params.possession_margin_m)
                 & (np.linalg.norm(ball[:, 2:] - velocity[:, :2], axis=1) < params.relative_speed_m_s))
         start = first_held(t, held, params.hold_s)
         at_rest = (held & (np.linalg.norm(velocity[:, :2], axis=1) < params.rest_speed_m_s)
@@ -228,6 +235,45 @@ class RunMetrics:
             "mode_switches": switches,
             "premature_touches": int(np.count_nonzero(onsets < min(braking, start or math.inf))),
         }
+
+    def _dribble(self) -> dict[str, Any]:
+        """The ball brought within the band of the goal while held, and whether it got away."""
+        entry = self.info.robots[0]
+        params = entry.dribble
+        if not self.times or len(self.balls) != len(self.times) or entry.goal is None:
+            return {}
+        t = np.array(self.times)
+        pose, ball = np.array(self.poses), np.array(self.balls)
+        held = self._between_flippers(params.possession_margin_m)
+        arrived = held & (np.linalg.norm(ball[:, :2] - np.array(entry.goal.xy), axis=1)
+                          <= params.arrive_band_m)
+        done = np.flatnonzero(arrived)
+        time_s = float(t[done[0]]) if done.size else None
+        return {
+            "success": time_s is not None,
+            "time_s": time_s,
+            "ball_lost": longest_run(t, ~held) > params.lost_after_s,
+            "ball_out_of_possession_s": longest_run(t, ~held),
+            "path_length_m": path_length(pose[:, :2]),
+            "ball_path_length_m": path_length(ball[:, :2]),
+        }
+
+
+def longest_run(t: np.ndarray, condition: np.ndarray) -> float:
+    """Longest time over which `condition` holds without a break (s)."""
+    longest, start = 0.0, None
+    for time, ok in zip(t, condition):
+        if ok and start is None:
+            start = time
+        elif not ok:
+            start = None
+        if start is not None:
+            longest = max(longest, float(time - start))
+    return longest
+
+
+def path_length(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
 def first_held(t: np.ndarray, condition: np.ndarray, hold_s: float) -> float | None:

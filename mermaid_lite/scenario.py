@@ -33,7 +33,7 @@ Vec3 = tuple[float, float, float]
 TeamName = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
 RobotId = Annotated[int, msgspec.Meta(ge=1, le=99)]
 Clock = Literal["lockstep", "realtime"]
-Task = Literal["stabilize", "track", "intercept"]
+Task = Literal["stabilize", "track", "intercept", "dribble"]
 
 
 class _Section(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -117,6 +117,14 @@ class InterceptParams(_Section, kw_only=True):
     rest_speed_m_s: Positive = 0.05  # robot and ball "at rest" below this
 
 
+class DribbleTaskParams(_Section, kw_only=True):
+    """Dribbling (4.3): push the ball to `[goal] position`; what counts as arrived and lost."""
+
+    arrive_band_m: Positive = 0.20  # ball centre within this of the goal, still held
+    possession_margin_m: Positive = 0.03  # ball centre within R_f + this, inside the flippers
+    lost_after_s: Positive = 0.5  # out of possession longer than this: the ball is lost
+
+
 class ConfigFiles(_Section, kw_only=True):
     """Configuration files, relative to the scenario file; default: the shipped configs/."""
 
@@ -141,13 +149,16 @@ class Scenario(_Section, kw_only=True):
     stabilize: StabilizeParams = StabilizeParams()
     track: TrackParams = TrackParams()
     intercept: InterceptParams = InterceptParams()
+    dribble: DribbleTaskParams = DribbleTaskParams()
     configs: ConfigFiles = ConfigFiles()
 
     def __post_init__(self) -> None:
         if self.task == "stabilize" and (self.goal is None or self.goal.pose is None):
             raise ValueError("task 'stabilize' needs a [goal] with a pose")
-        if self.task == "intercept" and self.ball is None:
-            raise ValueError("task 'intercept' needs a [ball] (position, velocity)")
+        if self.task in ("intercept", "dribble") and self.ball is None:
+            raise ValueError(f"task '{self.task}' needs a [ball] (position, velocity)")
+        if self.task == "dribble" and self.goal is None:
+            raise ValueError("task 'dribble' needs a [goal] position for the ball")
         if self.task == "track" and self.target is None:
             raise ValueError("task 'track' needs a [target] (position, velocity, acceleration)")
         for value in (*self.robot.pose, *self.robot.velocity):

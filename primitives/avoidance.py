@@ -24,52 +24,72 @@ Parameters: `AvoidanceParams`: radius of the steered body and the margin kept be
 
 Thesis: 5.3 (5.1)-(5.8) and the cluster steps 1-4, 5.4 (5.9)-(5.19), 5.5 (5.20)-(5.21).
 
-Method, per call (speed V = |v_d|, direction θ_d):
-1. Each obstacle is inflated to d_safe = radius + body radius + margin (+ slack for planning):
-   configuration space, section 5.3.
-2. Clusters: static obstacles whose inflated discs overlap (centres closer than the sum of
-   their d_safe, "2 d_safe" in the text) are one cluster: the robot never tries to pass between
-   them. The goal is unreachable when it lies inside an inflated disc, or when a loop of the
-   cluster separates it from the robot (see `cluster_separates`). Then the cluster is not
-   detoured around: the robot heads for the goal and brakes to a stop at the cluster's edge.
-3. Blocked directions: an obstacle blocks θ if the ray from p along θ enters its disc before
-   d_goal: the safety condition (5.1), widened by (5.2) to the interval φ ± β. A moving obstacle
-   blocks θ if the relative velocity V e(θ) - v_o points into its cone (5.9)-(5.11); the edges
-   of that set on the circle |v| = V are the solutions (5.14) of Proposition 5.2.
-4. Steps 1-4 of 5.3: if θ_d is blocked, sweep both ways from θ_d to the first free edge,
-   stepping from obstacle to obstacle of the cluster: the endpoints (5.4)-(5.6) of the cluster.
-   The side of least cost (5.8) wins (moving obstacles: least turning, section 5.4). If both
-   sweeps go all the way round, no direction is free: the robot is enclosed (the thesis'
-   |γ| > π), static obstacles make it stop, moving ones make it change speed as well (step 5).
-5. Escape (not in the thesis, which keeps |v'| = |v| (5.12)): when no direction is free at speed
-   V (a moving obstacle bearing down on a slow or stopped robot), the safe velocity closest to
-   v_d on the edges of the velocity obstacles is taken, up to `max_speed_m_s`.
-6. Braking (not in the thesis; section 5.1 blames potential fields for ignoring the robot's
-   deceleration): the speed is capped at sqrt(2 a_b D), D the distance along the command (and
-   along the present velocity) to the hard disc, a_b = braking_fraction * max_accel_m_s2: the
-   robot can always stop before it would break the margin, whatever lag its acceleration limit
-   puts between command and motion.
+Method, per call, on a velocity u_d of speed V and direction θ_d (velocity form: v_d; torque
+form: the next velocity v + a_d T (5.20); velocity form with v and T: see step 0):
+0. Velocity form with the present velocity v and T (the robot's acceleration is limited, so
+   what it will really do next is v + a T with |a| <= max_accel_m_s2 towards v_d): v_d is
+   kept if it is safe (steps 1-3) and the robot can swing to it keeping the margin (see
+   "swing" below), or kept in direction but slowed (V/2, V/4, stop) if that makes the swing
+   safe; otherwise steps 1-6 run on the one-step prediction v + a T, and a detour takes the
+   speed nearest |v_d| reachable this step.
+1. Configuration space (5.3): each obstacle grows to the hard radius radius + body radius +
+   margin, and to the planning radius d_safe = hard + slack for choosing directions (the slack
+   absorbs what acceleration lag does to a tangent path; it shrinks for a goal that lies
+   within it but keeps the margin).
+2. Clusters (5.3): static obstacles whose planning discs overlap ("closer than 2 d_safe") are
+   one cluster; the robot never tries to pass between them. The goal is unreachable if it lies
+   inside a hard disc, or if a loop of a cluster separates it from the robot
+   (`cluster_separates`); that cluster is then not detoured round: the robot heads for the
+   goal and brakes to a stop at the cluster's edge.
+3. Blocked headings: a static obstacle blocks θ if the ray along θ enters its disc before
+   d_goal, the safety condition (5.1), an interval φ ± β (5.2) (narrower when the disc is
+   entered only beyond the goal). A moving one blocks θ if the relative velocity V e(θ) - v_O
+   points into its cone (5.9)-(5.11); the ends of those arcs of |v| = V solve (5.14).
+4. Steps 1-4 of 5.3: if θ_d is blocked, sweep both ways to the cluster's free edge, stepping
+   from blocker to blocker (a farther obstacle that is not connected to the current edge
+   obstacle and is entered only beyond its endpoint does not block, figure 24): the cluster's
+   endpoints (5.4)-(5.6). The cheaper side by (5.8) wins; with a moving obstacle on an edge,
+   the least deviation from the primitive's direction (5.4). With v known, each side is
+   taken at the largest speed of the ladder (V, V/2, V/4, stop) from which the swing to it is
+   safe, a side that cannot be swung to at all is dropped if the other can, and slowing down
+   adds `slowdown_cost` (not in the thesis, whose robot has its commanded velocity at once).
+5. Escape (not in the thesis, which keeps |v'| = |v| (5.12)): if no heading is free at speed V
+   - a moving obstacle bearing down on a slow or stopped robot - the safe velocity nearest u_d
+   on the edges of the velocity obstacles is taken, up to max_speed_m_s. If only static
+   obstacles block every heading, the robot is enclosed: it stops, unreachable.
+6. Speed caps (not in the thesis; section 5.1 faults potential fields for ignoring the robot's
+   deceleration): braking, sqrt(2 a_b D), D the distance to the hard disc along the command and
+   along the present velocity, a_b = braking_fraction * max_accel_m_s2; cornering, so that the
+   robot can wrap round the edge obstacle towards the goal at its endpoint.
+Swing: the velocity changes from v at max_accel_m_s2 along the chord to the new one; the
+parabola the robot then follows relative to each obstacle, and the safety condition of the new
+relative velocity from where it ends, must keep the hard radius (`_transition_clearance`).
 
 Deviations from the printed text, with reasons (also at the code):
-- (5.1): d_min = d_obs |sin α_obs|, and only for obstacles ahead (cos α_obs > 0); the condition
-  is checked for obstacles whose disc the ray enters within d_goal (the printed d_obs <= d_goal
-  would ignore an obstacle whose centre is beyond the goal but whose disc covers the path).
-- (5.6): printed with angle γ_i + α_obs, which equals ±β (the bearing of the endpoint from the
-  line of sight, (5.3)); the endpoint in the robot frame lies along the detoured velocity,
-  angle α_R + γ_i, which is what is used.
-- (5.14)/(5.19): the two solutions of sin(α'_R - ξ') = (v_Oy cos ξ' - v_Ox sin ξ')/V_R (5.18) are
-  ξ' + asin(.) and ξ' + π - asin(.), not ξ' ± asin(.) (the printed -asin solves the equation for
-  the opposite ray); of them, those with the relative velocity along +e(ξ') (atan2, (5.11)) are
-  kept. The sine form also avoids tan ξ' at ξ' = ±π/2.
-- (5.8): γ_i in the turning term is measured from the steered point's present velocity when it
-  moves (the "turning effort" the text means; under velocity control the thesis assumes the
-  robot has its commanded velocity), from θ_d otherwise: this breaks the tie between equal
-  endpoints reactively, without memory. Both sides are swept to the cluster's edge before they
-  are compared, and L_sp is normalised by the larger of the two sides' endpoints.
-- Step 4's |γ| > π test is replaced by "no free direction either way": a robot deep in a pocket
-  may have its only exit behind it (|γ| > π) and still reach the goal. It is kept as
-  `diagnostics.gamma_exceeds_pi`.
-- Steps 5 and 6 above, and the planning slack.
+- (5.1): d_min = d_obs |sin α_obs|, for obstacles ahead (cos α_obs > 0); an obstacle counts if
+  the ray enters its disc within d_goal (the printed d_obs <= d_goal would ignore one whose
+  centre lies beyond the goal but whose disc covers the path).
+- (5.6): printed with angle γ_i + α_obs, which is ±β (the endpoint's bearing from the line of
+  sight, by (5.3)); in the robot frame the endpoint lies along the detoured velocity, at angle
+  α_R + γ_i, which is what is used.
+- (5.14)/(5.19): sin(α'_R - ξ') = (v_Oy cos ξ' - v_Ox sin ξ')/V_R (5.18) has the solutions
+  ξ' + asin(.) and ξ' + π - asin(.), not ξ' ± asin(.) (the printed -asin solves the equation
+  of the opposite ray); those with v'_R - v_O along +e(ξ') (atan2, (5.11)) are kept. The sine
+  form also avoids tan ξ' at ξ' = ±π/2.
+- (5.8): for static edges the turning term is measured from the present velocity when the
+  steered point moves (the "turning effort"; the thesis' velocity-controlled robot has its
+  commanded velocity), which breaks ties between equal endpoints without memory; L_sp is
+  normalised by the larger of the two sides' endpoints (the sides may end on different
+  obstacles of a cluster); both sides are swept to the cluster's edge before comparing.
+- Step 4's "|γ| > π: unreachable" is replaced by "no free heading either way" plus the
+  cluster test of step 2: a robot deep in a pocket may have its only exit behind it
+  (|γ| > π) and still reach the goal. It is kept as `diagnostics.gamma_exceeds_pi`.
+- Steps 0, 5, 6, the swing check and the planning slack: the thesis' robot follows its
+  command at once; this one has a 2.2 m/s² limit, and moving obstacles at 2 m/s punish lag.
+
+Limitations: reactive and incomplete, as the thesis says of its simplification (5.3): a pocket
+whose mouth can only be seen from close by, at a sharp turn, can be missed at speed; the robot
+then circles the cluster (safely). A moving obstacle is assumed to keep its velocity.
 """
 
 from __future__ import annotations
@@ -89,7 +109,8 @@ _HALF_PI = 0.5 * math.pi
 _ANGLE_EPS = 1e-9  # rad: how far past an edge a chosen direction is placed
 _SPEED_EPS = 1e-9  # m/s: below this a velocity has no direction
 _SHRINK_EPS = 1e-6  # m: a goal on the slack ring stays just outside its planning disc
-_CORNER = True
+_MOVING_EPS = 0.05  # m/s: slower than this the steered point has no heading of its own
+_SPEED_LADDER = (1.0, 0.5, 0.25, 0.0)  # speed factors tried for a swing (steps 4 and 6)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -122,6 +143,15 @@ ObstacleTuple = tuple[Sequence[float], Sequence[float], float]
 ObstacleInput = Union[ObstacleLike, ObstacleTuple]
 
 
+def unpack_obstacle(o: ObstacleInput) -> tuple[float, float, float, float, float]:
+    """(c_x, c_y, v_x, v_y, radius) of an obstacle given as an object or a tuple."""
+    if isinstance(o, tuple):
+        pos, vel, rad = o
+    else:
+        pos, vel, rad = o.position, o.velocity, o.radius
+    return float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1]), float(rad)
+
+
 @dataclass(frozen=True)
 class AvoidanceParams:
     """Parameters of the avoider (SI units).
@@ -138,6 +168,8 @@ class AvoidanceParams:
     horizon_s: a moving obstacle is considered if its disc can be reached within this time.
     lookahead_m: horizon and virtual-target distance when no goal is given.
     static_speed_m_s: obstacles slower than this are static (their velocity is ignored).
+    slowdown_cost: added to the cost (5.8) of a side the robot can only swing to safely after
+        slowing down, times the fraction of speed given up (1 for braking to a stop).
     """
 
     body_radius_m: float = 0.219
@@ -150,6 +182,7 @@ class AvoidanceParams:
     horizon_s: float = 2.0
     lookahead_m: float = 5.0
     static_speed_m_s: float = 0.05
+    slowdown_cost: float = 0.25
 
     def __post_init__(self) -> None:
         for name in ("body_radius_m", "max_speed_m_s", "max_accel_m_s2", "horizon_s",
@@ -157,7 +190,7 @@ class AvoidanceParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        for name in ("safety_margin_m", "slack_m", "static_speed_m_s"):
+        for name in ("safety_margin_m", "slack_m", "static_speed_m_s", "slowdown_cost"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
@@ -203,6 +236,7 @@ class AvoidanceDiagnostics:
     side: int = 0  # +1 positive detour, -1 negative, 0 none
     edge_obstacle: int = -1  # obstacle whose edge the chosen direction is tangent to
     costs: tuple[float, float] = (math.nan, math.nan)  # C of the + and - sides (5.8)
+    speed_factor: float = 1.0  # share of the speed kept to swing safely (ladder 1, ½, ¼, 0)
     speed_cap_m_s: float = math.inf  # braking cap of step 6
     clusters: tuple[tuple[int, ...], ...] = ()  # static obstacles merged in config. space
     separating_cluster: tuple[int, ...] = ()  # the cluster that makes the goal unreachable
@@ -457,32 +491,28 @@ def avoid_velocity(
     """Velocity form (5.3)-(5.4): a safe velocity (m/s, world) near the primitive's v_d.
 
     `goal` is the primitive's target (stabilization: p_g). Without `v_world` and `T` this is
-    the thesis' velocity form: the robot is taken to move as commanded, and v_d itself is made
-    safe. With the present velocity v (m/s) and the period T (s), the acceleration limit is
-    honoured: what is made safe is the velocity the robot will really have after this step,
-    v + a T with |a| <= max_accel_m_s2 towards v_d (the torque form's (5.20) prediction), and
-    if it needs changing, that reachable safe velocity is the command. Moving obstacles need
-    this: the relative velocity that matters is the robot's, not the one it was asked for.
+    the thesis' velocity form: the robot is taken to move as commanded and v_d itself is made
+    safe. With the present velocity v (m/s) and the period T (s) the acceleration limit is
+    honoured (step 0 of the module docstring): v_d is kept if the robot can swing to it
+    keeping the margin (or kept in direction, slowed); else the velocity the robot will have
+    after this step, v + a T with |a| <= max_accel_m_s2 towards v_d ((5.20)'s prediction), is
+    made safe and commanded. Moving obstacles need this: the relative velocity that matters is
+    the one the robot will have, not the one it was asked for.
     """
     ux_d, uy_d = float(v_desired_world[0]), float(v_desired_world[1])
-    if v_world is None:
-        vx = vy = None
-        nx, ny = ux_d, uy_d
+    if v_world is None or T is None:
+        vx_, vy_ = (None, None) if v_world is None else (float(v_world[0]), float(v_world[1]))
+        ux, uy, plan = _plan(float(p[0]), float(p[1]), ux_d, uy_d, vx_, vy_, obstacles, params,
+                             goal)
     else:
         vx, vy = float(v_world[0]), float(v_world[1])
-        nx, ny = ux_d, uy_d
-        if T is not None:
-            step = params.max_accel_m_s2 * check_period(T)
-            dx, dy = ux_d - vx, uy_d - vy
-            dv = math.hypot(dx, dy)
-            if dv > step:  # (5.20) with the largest acceleration towards v_d
-                nx, ny = vx + dx * step / dv, vy + dy * step / dv
-    reach = None
-    if vx is not None and T is not None:
-        reach = (params.max_accel_m_s2 * T, min(math.hypot(ux_d, uy_d), params.max_speed_m_s))
-    ux, uy, plan = _plan(float(p[0]), float(p[1]), nx, ny, vx, vy, obstacles, params, goal,
-                         reach, math.atan2(uy_d, ux_d) if (ux_d or uy_d) else None,
-                         (ux_d, uy_d) if reach is not None else None)
+        step = params.max_accel_m_s2 * check_period(T)
+        dx, dy = ux_d - vx, uy_d - vy
+        dv = math.hypot(dx, dy)
+        k = min(1.0, step / dv) if dv > 0.0 else 1.0  # (5.20), the largest a towards v_d
+        reach = (step, min(math.hypot(ux_d, uy_d), params.max_speed_m_s))
+        ux, uy, plan = _plan(float(p[0]), float(p[1]), vx + k * dx, vy + k * dy, vx, vy,
+                             obstacles, params, goal, reach, (ux_d, uy_d))
     command = np.array([ux, uy]) if plan.active else np.array([ux_d, uy_d])
     return AvoidanceResult(command, plan.active, plan.blocking, plan.unreachable,
                            plan.diagnostics)
@@ -510,8 +540,7 @@ def avoid_acceleration(
     vx, vy = float(v[0]), float(v[1])
     nx = vx + float(a_desired_world[0]) * T  # (5.20)
     ny = vy + float(a_desired_world[1]) * T
-    ux, uy, plan = _plan(float(p[0]), float(p[1]), nx, ny, vx, vy, obstacles, params, goal,
-                         None)
+    ux, uy, plan = _plan(float(p[0]), float(p[1]), nx, ny, vx, vy, obstacles, params, goal)
     if plan.active:
         a = np.array([(ux - vx) / T, (uy - vy) / T])  # (5.21)
     else:
@@ -563,7 +592,7 @@ class _Obs:
     """One obstacle seen from p, precomputed once per call (plain floats: this runs at 25 Hz)."""
 
     __slots__ = ("k", "cx", "cy", "vx", "vy", "moving", "r_hard", "r_plan", "d", "phi",
-                 "beta", "half", "ell", "arcs", "stop_short", "nbrs")
+                 "beta", "half", "ell", "arcs", "stop_short", "nbrs", "goal_inside")
 
     def __init__(self, k: int, cx: float, cy: float, vx: float, vy: float, moving: bool,
                  r_hard: float, r_plan: float) -> None:
@@ -573,15 +602,7 @@ class _Obs:
         self.arcs: list[tuple[float, float]] = []  # moving: blocked (start, width) on |v| = V
         self.stop_short = False
         self.nbrs: frozenset[int] = frozenset()  # static obstacles overlapping this one
-
-
-def unpack_obstacle(o: ObstacleInput) -> tuple[float, float, float, float, float]:
-    """(c_x, c_y, v_x, v_y, radius) of an obstacle given as an object or a tuple."""
-    if isinstance(o, tuple):
-        pos, vel, rad = o
-    else:
-        pos, vel, rad = o.position, o.velocity, o.radius
-    return float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1]), float(rad)
+        self.goal_inside = False  # the goal lies inside the hard disc
 
 
 def _moving_arcs(V: float, o: _Obs) -> list[tuple[float, float]]:
@@ -732,39 +753,67 @@ def _escape(
 def _plan(
     px: float, py: float, udx: float, udy: float, vx: float | None, vy: float | None,
     obstacles: Sequence[ObstacleInput], params: AvoidanceParams, goal: Vector | None,
-    reach: tuple[float, float] | None, theta_ref: float | None = None,
-    wanted: tuple[float, float] | None = None,
+    reach: tuple[float, float] | None = None, desired: tuple[float, float] | None = None,
 ) -> tuple[float, float, _Plan]:
     """The whole method on the velocity u_d = (udx, udy); see the module docstring.
 
-    reach = (a_max T, V_target): velocity form under an acceleration limit. The detour keeps
-    its direction but its speed becomes the one closest to V_target that the robot can reach
-    this step, if that velocity is safe too (else the speed of u_d is kept, (5.12)).
-    theta_ref: direction the primitive asked for (velocity form: of v_d, when u_d is the
-    one-step prediction); "the original direction" of 5.4's moving-obstacle criterion.
-    wanted: v_d itself when u_d is its one-step prediction: if v_d is safe and the robot can
-    swing to it without breaking the margin, it is kept as it is.
+    v = (vx, vy): the present velocity, if known (turning cost, swing checks, braking).
+    desired, reach: velocity form under an acceleration limit, where u_d is the one-step
+    prediction of the primitive's v_d = desired; reach = (a_max T, V_target). v_d is kept if
+    it is safe and can be swung to (`_keep_desired`); a detour keeps its direction but takes
+    the speed nearest V_target reachable this step, if that is safe too.
     """
     vmax = params.max_speed_m_s
     V = math.hypot(udx, udy)
     if V > vmax:  # the moving-obstacle geometry depends on the speed the robot will really have
         udx, udy, V = udx * vmax / V, udy * vmax / V, vmax
     theta_d = math.atan2(udy, udx)
-    if theta_ref is None:
-        theta_ref = theta_d
-    moving_now = vx is not None and vy is not None and math.hypot(vx, vy) > 0.05
-    theta_v = math.atan2(vy, vx) if moving_now and vx is not None and vy is not None else None
+    theta_ref = math.atan2(desired[1], desired[0]) if desired is not None else theta_d
+    vel = (vx, vy) if vx is not None and vy is not None else None
+    theta_v = (math.atan2(vel[1], vel[0])
+               if vel is not None and math.hypot(*vel) > _MOVING_EPS else None)
     if goal is not None:
         gx, gy = float(goal[0]), float(goal[1])
-        L = math.hypot(gx - px, gy - py)
+        L = math.hypot(gx - px, gy - py)  # d_goal: the horizon of the safety condition
         tx, ty = gx - px, gy - py  # the target T of (5.7), relative to p
+        goal_xy: tuple[float, float] | None = (gx, gy)
     else:
         L = params.lookahead_m
         tx, ty = L * math.cos(theta_d), L * math.sin(theta_d)
-    inflate = params.body_radius_m + params.safety_margin_m
+        goal_xy = None
 
+    obs = _see(px, py, obstacles, params, goal_xy)
+    clusters, separating = _clusters(obs, (px, py), goal_xy)
+    active_obs, relevant = _blocked_sets(obs, V, L, params)
+
+    if desired is not None and vel is not None and not separating:
+        kept = _keep_desired(desired, vel, obs, relevant, params, (tx, ty))
+        if kept is not None:
+            ux, uy, k = kept
+            diag = AvoidanceDiagnostics(speed_factor=k, clusters=clusters)
+            return ux, uy, _Plan(k < 1.0, (), False, diag)
+
+    d = _detour(udx, udy, V, theta_d, theta_v, theta_ref, tx, ty, L, vel, obs, active_obs,
+                relevant, params, reach)
+    ux, uy = d.u
+    ux, uy, cap, braking = _brake(ux, uy, theta_v, tx, ty, obs, d, params)
+
+    # With `desired`, u_d is the one-step prediction, not v_d: commanding it is a change too.
+    active = desired is not None or d.side != 0 or d.escaped or d.enclosed or bool(braking)
+    blocking = tuple(sorted(set(d.swept) | set(braking) | set(separating)))
+    unreachable = bool(separating) or (d.enclosed and not d.escaped)
+    diag = AvoidanceDiagnostics(
+        gamma_rad=wrap_angle(d.gamma), side=d.side, edge_obstacle=d.edge_k, costs=d.costs,
+        speed_factor=d.k, speed_cap_m_s=cap, clusters=clusters, separating_cluster=separating,
+        enclosed=d.enclosed, escaped=d.escaped, gamma_exceeds_pi=abs(d.gamma) > math.pi)
+    return ux, uy, _Plan(active, blocking, unreachable, diag)
+
+
+def _see(px: float, py: float, obstacles: Sequence[ObstacleInput], params: AvoidanceParams,
+         goal: tuple[float, float] | None) -> list[_Obs]:
+    """Each obstacle in configuration space (5.3), seen from p: d_obs, bearing, β (5.2)."""
+    inflate = params.body_radius_m + params.safety_margin_m
     obs: list[_Obs] = []
-    goal_inside: list[int] = []
     for k, item in enumerate(obstacles):
         cx, cy, ovx, ovy, rad = unpack_obstacle(item)
         moving = math.hypot(ovx, ovy) > params.static_speed_m_s
@@ -772,52 +821,68 @@ def _plan(
             ovx = ovy = 0.0
         r_hard = rad + inflate
         r_plan = r_hard + params.slack_m
-        if goal is not None and not moving:
-            dg = math.hypot(gx - cx, gy - cy)
-            if dg < r_hard:
-                goal_inside.append(k)
-            elif dg < r_plan:  # the slack never excludes a goal that keeps the margin
-                r_plan = max(r_hard, dg - _SHRINK_EPS)
         o = _Obs(k, cx, cy, ovx, ovy, moving, r_hard, r_plan)
+        if goal is not None and not moving:
+            dg = math.hypot(goal[0] - cx, goal[1] - cy)
+            o.goal_inside = dg < r_hard
+            if r_hard <= dg < r_plan:  # the slack never shuts out a goal that keeps the margin
+                o.r_plan = max(r_hard, dg - _SHRINK_EPS)
         dx, dy = cx - px, cy - py
         o.d = math.hypot(dx, dy)
         o.phi = math.atan2(dy, dx)
-        o.beta = beta(o.d, r_plan) if o.d > 0.0 else _HALF_PI  # (5.2)
+        o.beta = beta(o.d, o.r_plan) if o.d > 0.0 else _HALF_PI  # (5.2)
         obs.append(o)
+    return obs
 
-    # Clusters and unreachability (static obstacles, 5.3).
+
+def _clusters(obs: list[_Obs], p: tuple[float, float], goal: tuple[float, float] | None
+              ) -> tuple[tuple[tuple[int, ...], ...], tuple[int, ...]]:
+    """Clusters of static obstacles (5.3) and the one(s) that make the goal unreachable.
+
+    Members of a separating cluster are marked `stop_short`.
+    """
     static = [o for o in obs if not o.moving]
+    if not static:
+        return (), ()
+    centres = [(o.cx, o.cy) for o in static]
+    radii = [o.r_plan for o in static]
+    adj = overlap_graph(centres, radii)
+    for i, o in enumerate(static):
+        o.nbrs = frozenset(static[j].k for j in adj[i])
+    groups = obstacle_clusters(centres, radii, adj)
+    clusters = tuple(tuple(static[i].k for i in g) for g in groups)
     separating: tuple[int, ...] = ()
-    clusters: tuple[tuple[int, ...], ...] = ()
-    if static:
-        centres = [(o.cx, o.cy) for o in static]
-        radii = [o.r_plan for o in static]
-        adj = overlap_graph(centres, radii)
-        for i, o in enumerate(static):
-            o.nbrs = frozenset(static[j].k for j in adj[i])
-        groups = obstacle_clusters(centres, radii, adj)
-        clusters = tuple(tuple(static[i].k for i in g) for g in groups)
-        if goal is not None:
-            for g, ks in zip(groups, clusters):
-                if any(k in goal_inside for k in ks) or cluster_separates(
-                        centres, radii, g, (gx, gy), (px, py), adj):
-                    separating = separating + ks
+    if goal is not None:
+        for g, ks in zip(groups, clusters):
+            if any(obs[k].goal_inside for k in ks) or cluster_separates(
+                    centres, radii, g, goal, p, adj):
+                separating = separating + ks
     for k in separating:
         obs[k].stop_short = True
+    return clusters, separating
 
-    # Blocked directions (steps 1-2).
-    active_obs: list[_Obs] = []  # what can block a heading at speed V
-    relevant: list[_Obs] = []  # what can block some velocity (moving: at any speed <= vmax)
+
+def _blocked_sets(obs: list[_Obs], V: float, L: float, params: AvoidanceParams
+                  ) -> tuple[list[_Obs], list[_Obs]]:
+    """Steps 1-2: the blocked interval (static) or arcs at speed V (moving) of each obstacle.
+
+    Returns (those that block some heading at speed V, those that block some velocity up to
+    max_speed_m_s). Static: the ray along θ enters the disc before d_goal = L (5.1)-(5.2).
+    Moving: considered within horizon_s; the arcs are cut by the solutions of (5.14).
+    """
+    active: list[_Obs] = []
+    relevant: list[_Obs] = []
     for o in obs:
         if o.stop_short:
             continue
         if o.moving:
-            if o.d - o.r_plan > (vmax + math.hypot(o.vx, o.vy)) * params.horizon_s:
+            speed_o = math.hypot(o.vx, o.vy)
+            if o.d - o.r_plan > (params.max_speed_m_s + speed_o) * params.horizon_s:
                 continue
             relevant.append(o)
             o.arcs = _moving_arcs(V, o)
             if o.arcs:
-                active_obs.append(o)
+                active.append(o)
             continue
         if o.d <= o.r_plan:
             o.half, o.ell = _HALF_PI, L  # inside: only leaving is safe (5.2)
@@ -830,127 +895,160 @@ def _plan(
             else:  # the disc is entered only beyond the goal outside this narrower cone
                 o.half = math.acos((o.d * o.d + L * L - o.r_plan * o.r_plan) / (2.0 * o.d * L))
                 o.ell = L
-        active_obs.append(o)
+        active.append(o)
         relevant.append(o)
+    return active, relevant
 
-    if wanted is not None and vx is not None and vy is not None and not separating:
-        wx, wy = wanted
-        W = min(math.hypot(wx, wy), vmax)
-        if W > _SPEED_EPS:
-            tw = math.atan2(wy, wx)
-            cw, sw = math.cos(tw), math.sin(tw)
-            # Swing to v_d at its speed, or else slower (down to braking to a stop) if that is
-            # what keeps the margin: a sharp turn into a gap needs a slower robot.
-            for k in (1.0, 0.5, 0.25, 0.0):
-                if _velocity_blocked(k * W * cw, k * W * sw, relevant):
-                    if k == 1.0:
-                        break  # v_d itself is unsafe: detour (steps 3-4)
-                    continue
-                if _transition_clearance(vx, vy, k * W, tw, obs, params.max_accel_m_s2, L,
-                                         params.horizon_s) < 0.0:
-                    continue
-                if k == 1.0:
-                    return wx, wy, _Plan(False, (), False, AvoidanceDiagnostics(clusters=clusters))
-                diag = AvoidanceDiagnostics(speed_cap_m_s=k * W, clusters=clusters)
-                return k * W * cw, k * W * sw, _Plan(True, (), False, diag)
 
-    # Steps 3-4: sweep both ways, pick the cheaper side.
-    side, edge_k, gamma = 0, -1, 0.0
-    costs = (math.nan, math.nan)
-    swept: list[int] = []
-    enclosed = escaped = gamma_over_pi = False
-    ux, uy = udx, udy
-    blocked = _velocity_blocked(udx, udy, active_obs) if V <= _SPEED_EPS else False
-    if V > _SPEED_EPS:
+def _keep_desired(
+    desired: tuple[float, float], vel: tuple[float, float], obs: list[_Obs],
+    relevant: list[_Obs], params: AvoidanceParams, target: tuple[float, float],
+) -> tuple[float, float, float] | None:
+    """(u, k): v_d itself (k = 1), if it is safe and the robot can swing to it keeping the
+    margin, or slowed along its direction by the first k of the ladder that makes the swing
+    safe (a sharp turn into a gap needs a slower robot); None: a detour is needed."""
+    wx, wy = desired
+    W = min(math.hypot(wx, wy), params.max_speed_m_s)
+    if W <= _SPEED_EPS:
+        return None
+    tw = math.atan2(wy, wx)
+    cw, sw = math.cos(tw), math.sin(tw)
+    for k in _SPEED_LADDER:
+        if _velocity_blocked(k * W * cw, k * W * sw, relevant):
+            if k == 1.0:
+                return None  # v_d is unsafe: detour (steps 3-4)
+            continue
+        if _transition_clearance(vel[0], vel[1], k * W, tw, obs, params.max_accel_m_s2,
+                                 target, params.horizon_s) >= 0.0:
+            return (wx, wy, 1.0) if k == 1.0 else (k * W * cw, k * W * sw, k)
+    return None
+
+
+@dataclass
+class _Detour:
+    u: tuple[float, float]
+    side: int = 0
+    gamma: float = 0.0
+    edge_k: int = -1
+    k: float = 1.0
+    costs: tuple[float, float] = (math.nan, math.nan)
+    swept: tuple[int, ...] = ()
+    enclosed: bool = False
+    escaped: bool = False
+
+
+def _detour(
+    udx: float, udy: float, V: float, theta_d: float, theta_v: float | None, theta_ref: float,
+    tx: float, ty: float, L: float, vel: tuple[float, float] | None, obs: list[_Obs],
+    active_obs: list[_Obs], relevant: list[_Obs], params: AvoidanceParams,
+    reach: tuple[float, float] | None,
+) -> _Detour:
+    """Steps 3-4 (sweep both ways, cheaper side) and step 5 (escape) on u_d."""
+    out = _Detour(u=(udx, udy))
+    if V <= _SPEED_EPS:
+        blocked = _velocity_blocked(0.0, 0.0, relevant)
+    else:
         g_pos, e_pos, s_pos = _sweep(theta_d, +1, active_obs, L)
-        if g_pos != 0.0:
-            blocked = True
-            g_neg, e_neg, s_neg = _sweep(theta_d, -1, active_obs, L)
-            swept = sorted(set(s_pos) | set(s_neg))
-            ok_pos, ok_neg = abs(g_pos) < _TWO_PI, abs(g_neg) < _TWO_PI
-            if ok_pos and ok_neg and vx is not None and vy is not None:
-                # Not in the thesis, whose robot has its commanded velocity at once: a side
-                # the robot cannot swing to without breaking the margin on the way (e.g. to
-                # the far side of the cone, at speed) is dropped if the other side can.
-                a_max = params.max_accel_m_s2
-                m_pos = _transition_clearance(vx, vy, V, theta_d + g_pos, obs, a_max, L,
-                                              params.horizon_s)
-                m_neg = _transition_clearance(vx, vy, V, theta_d + g_neg, obs, a_max, L,
-                                              params.horizon_s)
-                if (m_pos >= 0.0) != (m_neg >= 0.0):
-                    ok_pos, ok_neg = m_pos >= 0.0, m_neg >= 0.0
-            if ok_pos or ok_neg:
-                c_pos = _side_cost(g_pos, e_pos, theta_d, theta_v, theta_ref, tx, ty, g_neg,
-                                   e_neg, params)
-                c_neg = _side_cost(g_neg, e_neg, theta_d, theta_v, theta_ref, tx, ty, g_pos,
-                                   e_pos, params)
-                costs = (c_pos if ok_pos else math.inf, c_neg if ok_neg else math.inf)
-                if costs[0] <= costs[1]:
-                    side, gamma, edge = +1, g_pos, e_pos
-                else:
-                    side, gamma, edge = -1, g_neg, e_neg
-                edge_k = edge.k if edge is not None else -1
-                gamma_over_pi = abs(gamma) > math.pi
-                ex, ey = math.cos(theta_d + gamma), math.sin(theta_d + gamma)
-                ux, uy = V * ex, V * ey  # (5.12): the speed is kept
-                if reach is not None and vx is not None and vy is not None:
-                    s = _reachable_speed(vx, vy, ex, ey, *reach)
-                    if not _velocity_blocked(s * ex, s * ey, active_obs):
-                        ux, uy = s * ex, s * ey
+        blocked = g_pos != 0.0
+    if blocked and V > _SPEED_EPS:
+        g_neg, e_neg, s_neg = _sweep(theta_d, -1, active_obs, L)
+        out.swept = tuple(sorted(set(s_pos) | set(s_neg)))
+        ok_pos, ok_neg = abs(g_pos) < _TWO_PI, abs(g_neg) < _TWO_PI
+        k_pos = 1.0 if ok_pos else -1.0
+        k_neg = 1.0 if ok_neg else -1.0
+        if vel is not None:
+            # Not in the thesis, whose robot has its commanded velocity at once: each side is
+            # taken at the largest speed of the ladder from which the robot can swing to it
+            # keeping the margin; a side it cannot swing to at all is dropped if the other
+            # can be; slowing down costs `slowdown_cost` per unit of speed given up.
+            if ok_pos:
+                k_pos = _swing_speed_factor(vel, V, theta_d + g_pos, obs, relevant, params,
+                                            (tx, ty), _endpoint_distance(e_pos, L))
+            if ok_neg:
+                k_neg = _swing_speed_factor(vel, V, theta_d + g_neg, obs, relevant, params,
+                                            (tx, ty), _endpoint_distance(e_neg, L))
+            if ok_pos and ok_neg and (k_pos >= 0.0) != (k_neg >= 0.0):
+                ok_pos, ok_neg = k_pos >= 0.0, k_neg >= 0.0
+        if ok_pos or ok_neg:
+            c_pos = c_neg = math.inf
+            if ok_pos:
+                c_pos = (_side_cost(g_pos, e_pos, theta_d, theta_v, theta_ref, tx, ty, g_neg,
+                                    e_neg, params)
+                         + params.slowdown_cost * (1.0 - max(k_pos, 0.0)))
+            if ok_neg:
+                c_neg = (_side_cost(g_neg, e_neg, theta_d, theta_v, theta_ref, tx, ty, g_pos,
+                                    e_pos, params)
+                         + params.slowdown_cost * (1.0 - max(k_neg, 0.0)))
+            out.costs = (c_pos, c_neg)
+            if c_pos <= c_neg:
+                out.side, out.gamma, edge, k = +1, g_pos, e_pos, k_pos
             else:
-                enclosed = True
-    if blocked and side == 0:
-        if any(o.moving for o in active_obs):  # step 5: a new speed as well
-            ux, uy = _escape(udx, udy, relevant, vmax)
-            escaped = True
-            swept = sorted(set(swept) | {o.k for o in active_obs if o.arcs})
+                out.side, out.gamma, edge, k = -1, g_neg, e_neg, k_neg
+            out.edge_k = edge.k if edge is not None else -1
+            out.k = max(k, 0.0)
+            ex, ey = math.cos(theta_d + out.gamma), math.sin(theta_d + out.gamma)
+            out.u = (V * out.k * ex, V * out.k * ey)  # (5.12): the speed is kept if k = 1
+            if out.k == 1.0 and reach is not None and vel is not None:
+                s = _reachable_speed(vel[0], vel[1], ex, ey, *reach)
+                if not _velocity_blocked(s * ex, s * ey, relevant):
+                    out.u = (s * ex, s * ey)
+            return out
+        out.enclosed = True
+    if blocked:
+        if any(o.moving for o in relevant):  # step 5: a new speed as well
+            out.u = _escape(udx, udy, relevant, params.max_speed_m_s)
+            out.escaped = True
+            out.swept = tuple(sorted(set(out.swept) | {o.k for o in relevant if o.moving}))
         else:  # enclosed by static obstacles: stopping is safe, no direction is
-            ux, uy = 0.0, 0.0
-            enclosed = True
+            out.u = (0.0, 0.0)
+            out.enclosed = True
+    return out
 
-    # Step 6: braking cap along the command and along the present velocity.
+
+def _brake(
+    ux: float, uy: float, theta_v: float | None, tx: float, ty: float, obs: list[_Obs],
+    d: _Detour, params: AvoidanceParams,
+) -> tuple[float, float, float, list[int]]:
+    """Step 6: cap the speed so the robot can stop before the margin, and round corners.
+
+    Braking: sqrt(2 a_b D), D the distance to the hard disc along the command and along the
+    present velocity (for a cluster that makes the goal unreachable, to its planning disc: the
+    robot stops short). Cornering: at the endpoint P the path bends by φ towards T; wrapping
+    round the disc at radius d_safe needs v² sin²(φ/2) <= a_b d_safe, and the robot must be
+    able to slow to that over the ℓ metres to P. Returns (u, cap, obstacles that bound it).
+    """
     a_b = params.braking_fraction * params.max_accel_m_s2
     speed = math.hypot(ux, uy)
     cap = math.inf
     braking: list[int] = []
-    if speed > _SPEED_EPS:
-        heading = math.atan2(uy, ux)
-        for o in obs:
-            if o.moving:
-                continue
-            r = o.r_plan if o.stop_short else o.r_hard
-            D = entry_distance(o.d, heading - o.phi, r)
-            if theta_v is not None and not o.stop_short:
-                D = min(D, entry_distance(o.d, theta_v - o.phi, r))
-            if D < math.inf:
-                c = braking_speed(D, a_b)
-                if c < speed:
-                    braking.append(o.k)
-                cap = min(cap, c)
-        if side != 0 and edge_k >= 0 and not obs[edge_k].moving and _CORNER:
-            # Cornering: at the endpoint P the path bends by φ towards T; wrapping round the
-            # disc at radius d_safe needs v² sin²(φ/2) <= a_b d_safe, and the robot must be
-            # able to slow to that speed over the ℓ metres to P.
-            e = obs[edge_k]
-            Px, Py = e.ell * math.cos(heading), e.ell * math.sin(heading)
-            bend = abs(wrap_angle(math.atan2(ty - Py, tx - Px) - heading))
-            sh = math.sin(0.5 * bend)
-            if sh > 1e-6:
-                c = math.sqrt(a_b * e.r_plan / (sh * sh) + 2.0 * a_b * e.ell)
-                if c < speed:
-                    braking.append(e.k)
-                cap = min(cap, c)
-        if cap < speed:
-            ux, uy = ux * cap / speed, uy * cap / speed
-
-    active = (side != 0 or escaped or enclosed or bool(braking))
-    blocking = tuple(sorted(set(swept) | set(braking) | set(separating)))
-    unreachable = bool(separating) or (enclosed and not escaped)
-    diag = AvoidanceDiagnostics(
-        gamma_rad=wrap_angle(gamma), side=side, edge_obstacle=edge_k, costs=costs,
-        speed_cap_m_s=cap, clusters=clusters, separating_cluster=separating, enclosed=enclosed,
-        escaped=escaped, gamma_exceeds_pi=gamma_over_pi)
-    return ux, uy, _Plan(active, blocking, unreachable, diag)
+    if speed <= _SPEED_EPS:
+        return ux, uy, cap, braking
+    heading = math.atan2(uy, ux)
+    for o in obs:
+        if o.moving:
+            continue
+        r = o.r_plan if o.stop_short else o.r_hard
+        D = entry_distance(o.d, heading - o.phi, r)
+        if theta_v is not None and not o.stop_short:
+            D = min(D, entry_distance(o.d, theta_v - o.phi, r))
+        if D < math.inf:
+            c = braking_speed(D, a_b)
+            if c < speed:
+                braking.append(o.k)
+            cap = min(cap, c)
+    if d.side != 0 and d.edge_k >= 0 and not obs[d.edge_k].moving:
+        e = obs[d.edge_k]
+        Px, Py = e.ell * math.cos(heading), e.ell * math.sin(heading)
+        bend = abs(wrap_angle(math.atan2(ty - Py, tx - Px) - heading))
+        sh = math.sin(0.5 * bend)
+        if sh > 1e-6:
+            c = math.sqrt(a_b * e.r_plan / (sh * sh) + 2.0 * a_b * e.ell)
+            if c < speed:
+                braking.append(e.k)
+            cap = min(cap, c)
+    if cap < speed:
+        ux, uy = ux * cap / speed, uy * cap / speed
+    return ux, uy, cap, braking
 
 
 def _reachable_speed(vx: float, vy: float, ex: float, ey: float, step: float,
@@ -968,18 +1066,24 @@ def _reachable_speed(vx: float, vy: float, ex: float, ey: float, step: float,
 
 
 def _transition_clearance(
-    vx: float, vy: float, V: float, theta: float, obs: list[_Obs], a_max: float, L: float,
-    horizon_s: float,
+    vx: float, vy: float, V: float, theta: float, obs: list[_Obs], a_max: float,
+    target: tuple[float, float], horizon_s: float, ell: float = math.inf,
 ) -> float:
     """Least margin (m, < 0: broken) to the hard discs while swinging from v to V e(θ).
 
     The velocity changes at a_max along the chord, taking t = |V e(θ) - v| / a_max; relative
     to each obstacle the robot follows q(τ) = q_0 + w_0 τ + (w_1 - w_0) τ² / (2t) meanwhile
     (w = v - v_O), checked on four chords of that parabola. Then the safety condition (5.1)
-    of w_1 from where the swing ends (within d_goal for static, horizon_s for moving).
+    of w_1 from where the swing ends: for static obstacles within the distance left from there
+    to the target T (relative to p) and to the endpoint ℓ the direction heads for (farther
+    obstacles are for the next cycles, figure 24); for moving ones within horizon_s.
     """
     ux, uy = V * math.cos(theta), V * math.sin(theta)
     t = math.hypot(ux - vx, uy - vy) / a_max
+    # What is left to the goal from where the swing ends: the horizon of (5.1) from there.
+    travel = 0.5 * math.hypot(vx + ux, vy + uy) * t
+    L_end = min(math.hypot(target[0] - 0.5 * (vx + ux) * t, target[1] - 0.5 * (vy + uy) * t),
+                max(ell - travel, 0.0))
     worst = math.inf
     for o in obs:
         if o.stop_short:
@@ -1005,11 +1109,32 @@ def _transition_clearance(
         if w1 > _SPEED_EPS and d1 > o.r_hard:
             alpha = math.atan2(w1y, w1x) - math.atan2(-ey, -ex)
             entry = entry_distance(d1, alpha, o.r_hard)
-            reach = L if not o.moving else w1 * horizon_s
+            reach = L_end if not o.moving else w1 * horizon_s
             if entry <= reach:
                 margin = min(margin, d1 * abs(math.sin(alpha)) - o.r_hard)
         worst = min(worst, margin)
     return worst
+
+
+def _endpoint_distance(edge: _Obs | None, L: float) -> float:
+    """ℓ: how far the chosen direction is followed before re-planning matters (5.6)."""
+    return L if edge is None or edge.moving else edge.ell
+
+
+def _swing_speed_factor(
+    vel: tuple[float, float], V: float, theta: float, obs: list[_Obs], relevant: list[_Obs],
+    params: AvoidanceParams, target: tuple[float, float], ell: float = math.inf,
+) -> float:
+    """Largest k of the ladder with k V e(θ) safe and reachable from v keeping the margin
+    (`_transition_clearance`, up to the endpoint ℓ); -1 if none."""
+    c, s = math.cos(theta), math.sin(theta)
+    for k in _SPEED_LADDER:
+        if k < 1.0 and _velocity_blocked(k * V * c, k * V * s, relevant):
+            continue
+        if _transition_clearance(vel[0], vel[1], k * V, theta, obs, params.max_accel_m_s2,
+                                 target, params.horizon_s, ell) >= 0.0:
+            return k
+    return -1.0
 
 
 def _segment_distance(ax: float, ay: float, bx: float, by: float) -> float:

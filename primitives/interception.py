@@ -68,6 +68,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mermaid_lite.config import BallConfig, RobotConfig
+from primitives.intercept_planning import (
+    PlanningParams,
+    closing_acceleration,
+    on_closing_curve,
+    plan_approach,
+)
 from primitives.kinematics import B, B_dot, Vector, check_period, wrap_angle
 from primitives.limits import WheelLimits, admissible_gain, largest_fit
 from primitives.orientation import (
@@ -224,6 +230,7 @@ class InterceptionParams:
     bearing_rate_limit_rad_s, turn_coupling_m_s2, bearing_gain_rad_s: the shaped bearing turns
       at most at min(rate limit, coupling / |ṗ_r|), and at gain |ε| near the bearing.
     orientation: the torque controller of 3.3.2 (with α feed-forward of the shaped bearing).
+    planning: mode "planned" (`primitives.intercept_planning.PlanningParams`).
     """
 
     holding_distance_m: float = 0.30
@@ -249,6 +256,7 @@ class InterceptionParams:
     bearing_gain_rad_s: float = 4.0
     orientation: TorqueOrientationParams = field(
         default_factory=lambda: TorqueOrientationParams(feed_forward=True))
+    planning: PlanningParams = field(default_factory=PlanningParams)
 
     def __post_init__(self) -> None:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
@@ -314,6 +322,10 @@ class InterceptionMode(enum.Enum):
     """Constant deceleration K against the robot's velocity (4.23), from t_S3, once at I."""
     DONE = "done"
     """The robot has stopped after braking; the command holds it still."""
+    PLANNED = "planned"
+    """Mode "planned": the first step of the time-optimal profile to the closing curve."""
+    CLOSING = "closing"
+    """Mode "planned": on the closing curve, along the ball's path into contact at v_c."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,7 +380,8 @@ class InterceptionDiagnostics:
     from the robot to I (4.9)-(4.15); bearing: λ(t), the robot-to-ball angle (condition 4);
     lam, lambda_min: tracking's λ and its overshoot-free minimum (None outside tracking);
     a_b: the LOS conditioning (None outside IPNG); overshoot_inevitable: tracking found no λ
-    both overshoot-free and within limits.
+    both overshoot-free and within limits; t_meet, target: mode "planned"'s t* (s) and the
+    target it plans for (None outside PLANNED).
     """
 
     p_i: Vector
@@ -381,6 +394,8 @@ class InterceptionDiagnostics:
     lambda_min: float | None = None
     a_b: float | None = None
     overshoot_inevitable: bool = False
+    t_meet: float | None = None
+    target: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -815,26 +830,30 @@ class Interceptor:
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
-                 mode: Literal["ipng", "tracking"] = "ipng",
+                 mode: Literal["ipng", "tracking", "planned"] = "ipng",
                  avoid: Avoidance | None = None) -> None:
-        if mode not in ("ipng", "tracking"):
-            raise ValueError(f"mode must be 'ipng' or 'tracking', got {mode!r}")
+        if mode not in ("ipng", "tracking", "planned"):
+            raise ValueError(f"mode must be 'ipng', 'tracking' or 'planned', got {mode!r}")
         if params.braking_decel > limits.guaranteed_linear_accel(params.angular_share):
             raise ValueError("K exceeds the linear acceleration the wheels guarantee")
         self.params = params
         self.limits = limits
         self.use_ipng = mode == "ipng"
+        self.planned = mode == "planned"
         self.avoid = avoid
         self._alpha_limit = limits.angular_accel_for_share(params.angular_share)
         self.initialise()
 
     def initialise(self) -> None:
-        """Reset to TRACKING, before t_S1."""
-        self._mode = InterceptionMode.TRACKING
+        """Reset to TRACKING, before t_S1 (mode "planned": to PLANNED)."""
+        self._mode = InterceptionMode.PLANNED if self.planned else InterceptionMode.TRACKING
         self._final_tracking = False  # t_S2 has passed
         self._orientation = TorqueOrientationState()
         self._bearing = BearingShaperState()
         self._a_world_prev = np.zeros(2)
+        self._direction: Vector | None = None  # mode "planned": the approach direction d
+        self._direction_moving = False  # d is the direction of the ball's motion
+        self._target: str | None = None  # mode "planned": the target planned for last
 
     @property
     def mode(self) -> InterceptionMode:
@@ -843,6 +862,8 @@ class Interceptor:
     def step(self, robot: RobotState, ball: BallState, T: float) -> InterceptionCommand:
         """One tick: the command for the coming period T (s) and the mode in charge."""
         check_period(T)
+        if self.planned:
+            return self._planned_step(robot, ball, T)
         prm, lim = self.params, self.limits
         ip = interception_point(ball.p, ball.v, ball.a, prm.d_i_m, robot.p, prm.rest_speed_m_s)
         alpha, bearing = self._orient(robot, ball, T)
@@ -886,13 +907,21 @@ class Interceptor:
 
     # --- the work, delegated ------------------------------------------------------------------
 
-    def _orient(self, robot: RobotState, ball: BallState, T: float) -> tuple[float, float]:
-        """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped."""
+    def _orient(self, robot: RobotState, ball: BallState, T: float,
+                target: OrientationReference | None = None) -> tuple[float, float]:
+        """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped.
+
+        `target` replaces the bearing as the reference (mode "planned" far from the ball);
+        λ(t) is returned all the same.
+        """
         prm = self.params
         try:
             ref = face_point(robot.p, ball.p, ball.v - robot.v, ball.a - self._a_world_prev)
         except ValueError:  # on the ball: hold the heading
             ref = OrientationReference(theta_r=robot.theta)
+        bearing = ref.theta_r
+        if target is not None:
+            ref = target
         # Turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of (3.15)).
         speed = float(np.hypot(*robot.v))
         rate = min(prm.bearing_rate_limit_rad_s, prm.turn_coupling_m_s2 / max(speed, _TINY))
@@ -901,7 +930,7 @@ class Interceptor:
             rate, prm.bearing_gain_rad_s, T)
         alpha, self._orientation = orientation_torque(
             self._orientation, robot.theta, shaped, T, prm.orientation)
-        return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), ref.theta_r
+        return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), bearing
 
     def _ipng(self, robot: RobotState, ball: BallState, los: LineOfSight, alpha: float,
               T: float) -> tuple[Vector, float]:
@@ -954,6 +983,115 @@ class Interceptor:
             and np.hypot(*(choice.a_world - ip.a_i)) <= prm.accel_tol_m_s2
             and abs(wrap_angle(robot.theta - bearing)) <= prm.heading_tol_rad
         )
+
+    # --- mode "planned" -----------------------------------------------------------------------
+
+    def _planned_step(self, robot: RobotState, ball: BallState, T: float) -> InterceptionCommand:
+        """PLANNED -> CLOSING -> BRAKING (the hold) -> DONE, back to PLANNED if the ball is lost.
+
+        PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
+        wheel limits; the heading turns early to face the ball from ahead (∠(-d)), blending
+        into λ(t) as the robot comes round in front of the ball (within 45° of d), so that
+        little turning is left for when it moves fast (the ω|v| of (3.15)). CLOSING, once on
+        the closing curve and facing the ball: `closing_acceleration` along and across the
+        ball's path, facing λ(t). BRAKING at u ≤ R_f + contact_tol: (4.23) at K while the
+        robot moves away from the ball (the ball presses on the front face), at no more than
+        0.8 C_rr g while it pushes the ball (the ball would roll off a harder braking).
+        """
+        prm, pl, lim = self.params, self.params.planning, self.limits
+        r_f, v_c = prm.holding_distance_m, prm.contact_speed_m_s
+        r = robot.p - ball.p
+        gap = float(np.hypot(*r))
+        d = self._approach_direction(robot, ball, gap)
+        n = np.array([-d[1], d[0]])
+        rel = robot.v - ball.v
+        u, w, du, dw = float(r @ d), float(r @ n), float(rel @ d), float(rel @ n)
+        p_i = ball.p + prm.d_i_m * d
+        los = line_of_sight(robot.p, robot.v, p_i, ball.v)
+        M = InterceptionMode
+        mode = self._mode
+        if mode in (M.BRAKING, M.DONE) and gap > r_f + pl.release_m:
+            mode = M.PLANNED
+        elif mode is M.BRAKING and float(np.hypot(*robot.v)) <= prm.stop_speed_m_s:
+            mode = M.DONE
+
+        target = None
+        if mode is M.PLANNED and gap > 0.0:
+            theta_f = math.atan2(-d[1], -d[0])
+            face = face_point(robot.p, ball.p, ball.v - robot.v, ball.a - self._a_world_prev)
+            cos45 = math.sqrt(0.5)
+            k = min(max((u / gap - cos45) / (1.0 - cos45), 0.0), 1.0)
+            target = OrientationReference(theta_f + k * wrap_angle(face.theta_r - theta_f),
+                                          k * face.omega_r, k * face.alpha_r)
+        alpha, bearing = self._orient(robot, ball, T, target)
+        heading_error = wrap_angle(robot.theta - bearing)
+        if mode is M.CLOSING:
+            if u <= r_f + pl.contact_tol_m:
+                mode = M.BRAKING
+            elif not on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl, 3.0):
+                mode = M.PLANNED
+        if mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl):
+            mode = M.CLOSING
+        self._mode = mode
+        diag = dict(p_i=p_i, v_i=ball.v, theta_los=los.theta_los, range_m=los.range_m,
+                    los_rate=los.los_rate, bearing=bearing)
+
+        if mode in (M.BRAKING, M.DONE):
+            K = prm.braking_decel
+            if robot.v @ r < 0.0:  # moving towards the ball: pushing it
+                K = min(K, 0.8 * prm.ball.deceleration_m_s2)
+            a = braking_acceleration(robot, alpha, K, lim, T)
+            return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
+        if mode is M.CLOSING:
+            ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_c, pl)
+            a_w = ball.a + ddu * d + ddw * n
+            a = self._fit(robot, chassis_acceleration(a_w, robot.theta, robot.omega, robot.v),
+                          alpha, T)
+            return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
+
+        rim_a = lim.r_m * lim.alpha_max_rad_s2
+        share = max(float(np.max(np.abs(lim.angular_wheels(alpha)))) * lim.r_m / rim_a,
+                    pl.angular_reserve)
+        cap_a = rim_a * (pl.accel_margin - share)
+        cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
+                 - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
+
+        def ball_path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return predict_ball(ball.p, ball.v, tau, prm.ball)
+
+        plan = plan_approach(robot.p, robot.v, robot.theta, ball_path, d, lim, cap_a,
+                             max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
+        self._target = plan.target
+        a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
+        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
+        return self._out(a, alpha, robot, InterceptionDiagnostics(
+            **diag, t_meet=plan.t_meet, target=plan.target))
+
+    def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
+        """d: v̂_b while the ball is faster than direction_speed_m_s, then kept; a ball never
+        seen that fast is approached from the robot's side (kept within 1 m of it)."""
+        pl = self.params.planning
+        speed = float(np.hypot(*ball.v))
+        if speed >= pl.direction_speed_m_s:
+            d = ball.v / speed
+            self._direction_moving = True
+        elif self._direction is not None and (self._direction_moving or gap <= 1.0):
+            d = self._direction
+        else:
+            d = (robot.p - ball.p) / gap if gap > 0.0 else np.array([1.0, 0.0])
+            self._direction_moving = False
+        self._direction = d
+        return d
+
+    def _fit(self, robot: RobotState, a: Vector, alpha: float, T: float) -> Vector:
+        """`a` (robot frame) scaled into α^a_MAX beside α (3.4), and so that the wheel speeds
+        after one step stay within ω^a_MAX (as `los_conditioning` does for a_b)."""
+        lim = self.limits
+        w_ang = lim.angular_wheels(alpha)
+        a = largest_fit(w_ang, lim.linear_wheels(a), lim.alpha_max_rad_s2) * np.asarray(a)
+        speeds = lim.J @ np.array([*robot.v_robot, robot.omega]) / lim.r_m
+        k = admissible_gain(speeds + T * w_ang, T * lim.linear_wheels(a), lim.omega_max_rad_s)
+        return np.asarray(min(1.0, k) * a)
 
     def _out(self, a: Vector, alpha: float, robot: RobotState,
              diagnostics: InterceptionDiagnostics) -> InterceptionCommand:

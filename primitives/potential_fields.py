@@ -57,8 +57,8 @@ class PotentialFieldParams:
 
     body_radius_m: float = 0.219
     safety_margin_m: float = 0.10
-    k_rep_m3_s: float = 0.3
-    influence_m: float = 1.0
+    k_rep_m3_s: float = 0.1
+    influence_m: float = 0.4
     min_gap_m: float = 0.01
     accel_gain_1_s: float = 2.0
     max_speed_m_s: float = 2.5

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import ModuleType
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -26,6 +27,7 @@ from primitives.avoidance import (
     AvoidanceParams,
     AvoidanceResult,
     Obstacle,
+    ObstacleInput,
     acceleration_for_velocity,
     avoid_acceleration,
     avoid_velocity,
@@ -58,8 +60,8 @@ ORIGIN = np.zeros(2)
 
 # Figure 32 style: sparse static obstacles of radius 0.25 m near the straight path from
 # (-3.5, 0) to the origin (the thesis prints no coordinates; this is a layout of that kind).
-FIG32 = [Obstacle((-2.6, 0.1)), Obstacle((-1.6, -0.55)), Obstacle((-1.45, 0.8)),
-         Obstacle((-0.6, 0.3))]
+FIG32 = [Obstacle((-2.7, 0.1)), Obstacle((-1.9, -0.6)), Obstacle((-1.7, 0.75)),
+         Obstacle((-1.0, 0.05))]
 # Figure 33: the robot starts at (-2.5, 0) inside a U whose bottom lies between it and the
 # goal and whose opening faces away from the goal; obstacles 0.5 m apart (merged in
 # configuration space, 2 d_safe = 1.24 m).
@@ -95,7 +97,7 @@ class Run:
         return self.final_distance <= ARRIVED_M
 
 
-Controller = Callable[[np.ndarray, np.ndarray, np.ndarray, list[Obstacle]],
+Controller = Callable[[np.ndarray, np.ndarray, np.ndarray, list[ObstacleInput]],
                       tuple[str, np.ndarray, AvoidanceResult]]
 
 
@@ -107,7 +109,8 @@ def _clip(x: np.ndarray, limit: float) -> np.ndarray:
 def stabilize_velocity(method: ModuleType = avoidance, params: object = PARAMS) -> Controller:
     """(3.12) with θ = ω = 0 (orientation is not considered in 7.2), wrapped, velocity form."""
 
-    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray, obs: list[Obstacle]):
+    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray,
+                obs: list[ObstacleInput]) -> tuple[str, np.ndarray, AvoidanceResult]:
         v_d = discrete_stabilization(p, g, 0.0, 0.0, T, STAB)
         res = method.avoid_velocity(p, v_d, obs, params, goal=g, v_world=v, T=T)
         return "velocity", res.command_world, res
@@ -118,7 +121,8 @@ def stabilize_velocity(method: ModuleType = avoidance, params: object = PARAMS) 
 def track_acceleration(method: ModuleType = avoidance, params: object = PARAMS) -> Controller:
     """(3.16) on a still reference at the goal (θ = 0: B = I), wrapped, torque form (5.20)."""
 
-    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray, obs: list[Obstacle]):
+    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray,
+                obs: list[ObstacleInput]) -> tuple[str, np.ndarray, AvoidanceResult]:
         a_d = continuous_tracking(p, v, 0.0, 0.0, PointReference(g, ORIGIN, ORIGIN), TRACK)
         res = method.avoid_acceleration(p, v, a_d, obs, params, T, goal=g)
         return "acceleration", res.command_world, res
@@ -129,7 +133,8 @@ def track_acceleration(method: ModuleType = avoidance, params: object = PARAMS) 
 def dribble_pd(params: AvoidanceParams, kp: float = 1.0, kd: float = 2.0) -> Controller:
     """A PD object controller (section 4.3.2) steering the ball, wrapped in the torque form."""
 
-    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray, obs: list[Obstacle]):
+    def control(p: np.ndarray, v: np.ndarray, g: np.ndarray,
+                obs: list[ObstacleInput]) -> tuple[str, np.ndarray, AvoidanceResult]:
         a_d = -kp * (p - g) - kd * v
         res = avoid_acceleration(p, v, a_d, obs, params, T, goal=g)
         return "acceleration", res.command_world, res
@@ -138,7 +143,7 @@ def dribble_pd(params: AvoidanceParams, kp: float = 1.0, kd: float = 2.0) -> Con
 
 
 def closed_loop(
-    start: Sequence[float], goal: Sequence[float], obstacles: Sequence[Obstacle],
+    start: ArrayLike, goal: ArrayLike, obstacles: Sequence[Obstacle],
     controller: Controller, body: Body = Body(), t_max: float = 15.0,
 ) -> Run:
     """Run the loop; obstacles move at constant velocity from their t = 0 positions.
@@ -158,7 +163,8 @@ def closed_loop(
     u_prev = None
     for n in range(int(round(t_max / T))):
         now = c0 + vo * t
-        obs = [((now[k, 0], now[k, 1]), vel[k], rad[k]) for k in range(n_obs)]
+        obs: list[ObstacleInput] = [((now[k, 0], now[k, 1]), vel[k], rad[k])
+                                    for k in range(n_obs)]
         kind, u, res = controller(p, v, g, obs)
         unreachable.append(res.unreachable)
         if u_prev is not None:
@@ -349,6 +355,46 @@ def test_single_obstacle_minimal_detour(y: float, x: float) -> None:
     assert minimum_distance(d, heading - math.atan2(y, -x)) == pytest.approx(d_safe, abs=1e-6)
 
 
+def test_cost_weighs_path_length_against_turning() -> None:
+    """(5.8): the upper endpoint needs more turning (31.6° vs 16.7°) but lies nearer the goal;
+    with c1 = c2 = 0.5 it wins (turning alone would pick the lower one)."""
+    p, v_d, goal = np.zeros(2), np.array([1.5, 0.0]), np.array([3.0, 2.5])
+    res = avoid_velocity(p, v_d, [Obstacle((1.5, 0.2))], PARAMS, goal=goal)
+    assert res.diagnostics.side == +1
+    c_pos, c_neg = res.diagnostics.costs
+    assert c_pos < c_neg
+    turning_only = AvoidanceParams.for_robot(ROBOT, c1=0.01)
+    assert avoid_velocity(p, v_d, [Obstacle((1.5, 0.2))], turning_only,
+                          goal=goal).diagnostics.side == -1
+
+
+def test_goal_within_the_slack_is_reached() -> None:
+    """A goal that keeps the margin but lies inside the planning slack: the slack gives way.
+    With a 0.3 m slack and the goal 0.75 m from the centre (margin kept beyond 0.57 m,
+    planning disc 0.87 m) the robot would otherwise stop 0.12 m short."""
+    wide = AvoidanceParams.for_robot(ROBOT, slack_m=0.3)
+    obs = [Obstacle((0.75, 0.0))]
+    for controller in (stabilize_velocity(avoidance, wide), track_acceleration(avoidance, wide)):
+        run = closed_loop((-3.0, 0.4), ORIGIN, obs, controller)
+        assert run.arrived and not any(run.unreachable)
+        assert run.min_clearance >= wide.safety_margin_m - 1e-9
+
+
+def test_shadowed_far_cluster_does_not_block_the_endpoint() -> None:
+    """Figure 24: the way to A's endpoint stays free when B, farther along that direction, is
+    not connected to A (centres more than 2 d_safe apart); the robot heads for A's tangent."""
+    p, v_d, goal = np.zeros(2), np.array([2.0, 0.3]), np.array([6.0, 0.9])
+    d_safe = 0.25 + PARAMS.body_radius_m + PARAMS.safety_margin_m + PARAMS.slack_m
+    tangent_a = math.atan2(0.0, 1.5) + math.asin(d_safe / 1.5)
+    b = 3.5 * np.array([math.cos(tangent_a + 0.03), math.sin(tangent_a + 0.03)])
+    assert np.hypot(*(b - [1.5, 0.0])) > 2 * d_safe  # separate clusters
+    res = avoid_velocity(p, v_d, [Obstacle((1.5, 0.0)), Obstacle((b[0], b[1]))], PARAMS,
+                         goal=goal)
+    heading = math.atan2(res.command_world[1], res.command_world[0])
+    assert res.diagnostics.edge_obstacle == 0
+    assert heading == pytest.approx(tangent_a, abs=1e-6)
+
+
 def test_moving_obstacle_relative_velocity_is_tangent() -> None:
     """(5.9)-(5.14): the new relative velocity runs along the cone's edge, |v'_R| = |v_R|."""
     p, v_d = np.array([-2.0, 0.0]), np.array([1.5, 0.0])
@@ -376,6 +422,24 @@ def test_acceleration_form_makes_the_next_velocity_safe() -> None:
     assert res.active
     assert minimum_distance(float(np.hypot(*rel)), alpha) >= d_safe - 1e-9
     assert np.hypot(*v_next) == pytest.approx(np.hypot(*(v + a_d * T)))  # (5.12)
+
+
+def test_no_swing_through_the_cone_at_speed() -> None:
+    """Passing just under an obstacle at 2 m/s with the goal beyond it: the thesis' velocity
+    form (no v) may pick the upper endpoint; knowing v, the avoider keeps to the lower side or
+    slows down first, since swinging over would cut through the obstacle."""
+    p, v = np.array([-1.5, 0.0]), np.array([2.0, 0.0])
+    obs = [Obstacle((0.0, 0.7))]
+    goal = np.array([1.5, 1.5])
+    v_d = _clip(discrete_stabilization(p, goal, 0.0, 0.0, T, STAB), 2.5)
+    res = avoid_velocity(p, v_d, obs, PARAMS, goal=goal, v_world=v, T=T)
+    u = res.command_world
+    bearing = math.atan2(0.7, 1.5)
+    heading = math.atan2(u[1], u[0])
+    assert res.active
+    assert heading < bearing or np.hypot(*u) < 0.5 * np.hypot(*v)
+    run = closed_loop(p, goal, obs, stabilize_velocity())
+    assert run.arrived and run.min_clearance >= PARAMS.safety_margin_m - 1e-9
 
 
 def test_estimates_and_tuples_are_accepted() -> None:
@@ -459,9 +523,6 @@ def test_reachable_goal_between_separate_obstacles_is_not_flagged() -> None:
     assert run.arrived and run.min_clearance >= PARAMS.safety_margin_m - 1e-9
 
 
-_ROBOT_TIME = {"velocity(3.12)": None, "acceleration(3.16)": None}
-
-
 @pytest.mark.parametrize("speed", [0.5, 1.0, 2.0])
 @pytest.mark.parametrize("name,controller", [("velocity(3.12)", stabilize_velocity()),
                                              ("acceleration(3.16)", track_acceleration())])
@@ -500,16 +561,11 @@ def test_dribbling_refuses_a_gap_the_robot_alone_fits_through() -> None:
     assert len(crossing) >= 1
     assert all(abs(run.positions[i, 1]) > 0.75 for i in crossing)  # around, not through
     # Without the dribbling radius the ball point would have taken the gap.
-    thin = replace_body(drib, PARAMS.body_radius_m)
+    thin = replace(drib, body_radius_m=PARAMS.body_radius_m)
     run_thin = closed_loop(start, goal, gap, dribble_pd(thin), Body(a_max=1.0, v_max=1.5),
                            t_max=25.0)
     crossing = np.flatnonzero(np.diff(np.sign(run_thin.positions[:, 0] + 1.5)))
     assert any(abs(run_thin.positions[i, 1]) < 0.75 for i in crossing)
-
-
-def replace_body(params: AvoidanceParams, radius: float) -> AvoidanceParams:
-    from dataclasses import replace
-    return replace(params, body_radius_m=radius)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -21,6 +21,9 @@ from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
                                      Interceptor, RobotState, ball_acceleration, predict_ball)
+from primitives.dribbling import BallState as DribbleBallState
+from primitives.dribbling import Dribbler
+from primitives.dribbling import RobotState as DribbleRobot
 from primitives.kinematics import B, wrap_angle
 from primitives.limits import WheelLimits
 from primitives.orientation import (OrientationReference, TorqueOrientationParams,
@@ -207,6 +210,40 @@ class InterceptBall(PrimitiveAction):
     def status(self) -> Status:
         done = self.interceptor.mode is InterceptionMode.DONE
         return Status.SUCCESS if done else Status.RUNNING
+
+
+class DribbleBall(PrimitiveAction):
+    """Push the ball to a goal position without losing it: the object controller (4.24)-(4.28)
+    and hybrid position/force control on the dribbling constraints (4.29)-(4.56).
+
+    Without a ball estimate it stops. Succeeds once the ball has arrived.
+    """
+
+    name = "dribble_ball"
+
+    def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig) -> None:
+        self.goal = np.asarray(goal, dtype=float)
+        self.dribbler = Dribbler(robot, ball)
+        self._arrived = False
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        self.dribbler.reset()
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        if beliefs.ball is None:
+            return _stop(beliefs, "none", "no ball")
+        command = self.dribbler.step(
+            DribbleRobot(pose=beliefs.pose, velocity=beliefs.velocity),
+            DribbleBallState(position=np.array(beliefs.ball.position),
+                             velocity=np.array(beliefs.ball.velocity)),
+            self.goal, period_s)
+        self._arrived = command.arrived
+        return ChassisCommand("acceleration", np.asarray(command.acceleration), "none",
+                              primitive="pushing" if command.pushing else "orbiting",
+                              markers={"goal": (float(self.goal[0]), float(self.goal[1]))})
+
+    def status(self) -> Status:
+        return Status.SUCCESS if self._arrived else Status.RUNNING
 
 
 class TrackObject(PrimitiveAction):

@@ -12,8 +12,8 @@ import numpy as np
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import RosterEntry
-from mermaid_lite.navigation.actions import (GoToPosture, Hold, InterceptBall, PrimitiveAction,
-                                             TrackObject)
+from mermaid_lite.navigation.actions import (DribbleBall, GoToPosture, Hold, InterceptBall,
+                                             PrimitiveAction, TrackObject)
 from mermaid_lite.navigation.beliefs import Beliefs
 
 
@@ -46,4 +46,7 @@ def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfi
         return SingleAction("track", TrackObject(hint, entry.track))
     if entry is not None and entry.task == "intercept":
         return SingleAction("intercept", InterceptBall(entry.intercept, robot, ball))
+    if entry is not None and entry.task == "dribble" and entry.goal is not None:
+        goal = np.asarray(entry.goal.xy, dtype=float)
+        return SingleAction("dribble", DribbleBall(goal, robot, ball))
     return SingleAction("idle", Hold())

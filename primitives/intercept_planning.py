@@ -1,0 +1,507 @@
+"""Time-optimal rendezvous planning for `Interceptor(mode="planned")`: active PPE (section 4.2).
+
+Section 4.2 cites active prediction-planning-execution (APPE) [15], [16] as near-optimal in time
+for targets whose motion can be predicted, and chooses IPNG + point tracking for robustness to
+unexpected changes. This module is the APPE alternative: every cycle the ball is predicted with
+the model of 4.1, the earliest time t* at which the robot can be on a target state that moves with
+the ball is found, and the first step of that time-optimal profile is what the caller commands.
+Re-planning every cycle absorbs prediction errors and bounces.
+
+State: none (pure functions; `Interceptor` holds what persists).
+Inputs: the robot velocity ṗ_r (m/s, world); targets as functions of the meeting time T (s):
+displacement X(T) = p_target(T) - p_r (m) and velocity ṗ_target(T) (m/s), both in the plan axes
+e_1, e_2 (world unit vectors); the wheel image of those axes at the robot's orientation.
+Outputs: `Rendezvous`: t* (s) per target, the per-axis acceleration bounds A_k (m/s²) of the
+time-optimal profile, the sign of its first phase and its peak (or cruise) speed (m/s); positions
+along the profile (`profile_position`); the closing curve of the final approach.
+Parameters: the wheel capacities (m/s², m/s) the caller derives from `WheelLimits` with margins;
+the grid of candidate meeting times.
+
+Method. Along one axis a double integrator that must go from (0, v0) to (X, v1) in exactly T with
+the least bound |ẍ| ≤ A moves bang-bang: ±A, then ∓A (`bang_bang_1d`, closed form), or, if that
+profile would exceed the speed bound V, ±A to ±V, cruise, ∓A (the least such A, also closed
+form). Two axes share the wheels: with the chassis' wheel directions D_i (rows of J_v Bᵀ(θ)/r
+scaled by r), a box ±A_1 e_1 ± A_2 e_2 of world accelerations needs
+max_i |D_i·e_1| A_1 + |D_i·e_2| A_2 ≤ r α (3.56): a hexagon for three wheels, not a disc (2.54
+m/s² along the robot's x axis, 2.2 across a wheel's rolling direction). The same holds for the
+speeds with ω^a_MAX. t* is the first T of a grid at which both bounds hold, refined on a finer
+grid; it is the time-optimal meeting time for that box (per-axis bang-bang with synchronised
+axes: both axes end together, each with the least acceleration it needs, so the pair sits on the
+boundary of the wheel capacity). Feasibility need not be monotone in T for a moving target
+(a ball coming at the robot can be met early, or only much later), so the first feasible grid
+time is taken, not a bisection over all T.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from primitives.kinematics import B
+from primitives.limits import WheelLimits
+
+Array = NDArray[np.float64]
+
+# Candidate meeting times (s): fine where decisions are made, coarse far out. Feasibility is
+# not monotone in T: near the wheel capacity a meeting can be possible at T, impossible a few
+# hundredths of a second later and possible again after that; a window missed by the grid
+# moves t* late and flips the first phase, so the grid is fine at short horizons.
+DEFAULT_TIME_GRID: Array = np.concatenate([
+    np.arange(1, 101) * 0.01,           # to 1 s
+    1.0 + np.arange(1, 81) * 0.025,     # to 3 s
+    3.0 + np.arange(1, 51) * 0.1,       # to 8 s
+    8.0 + np.arange(1, 25) * 0.5,       # to 20 s
+    20.0 + np.arange(1, 11) * 2.0,      # to 40 s
+])
+_REFINE = 24  # points between the last infeasible and the first feasible grid time
+_CLOSING_AWAY_M_S = 0.3  # the closing law may start with the robot moving this fast away (m/s)
+_TINY = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class BangBang:
+    """Per-axis profiles (arrays of one shape): the least bound A (m/s²), the sign s of the first
+    phase (+1: accelerate first), the signed peak or cruise speed v_p (m/s), whether the speed
+    bound cruises (`capped`) and whether the profile exists at all within that bound."""
+
+    A: Array
+    s: Array
+    v_peak: Array
+    capped: NDArray[np.bool_]
+    feasible: NDArray[np.bool_]
+
+
+def bang_bang_1d(X: ArrayLike, v0: ArrayLike, v1: ArrayLike, T: ArrayLike,
+                 V: ArrayLike = math.inf) -> BangBang:
+    """The least |ẍ| ≤ A taking (0, v0) to (X, v1) in exactly T > 0 with |ẋ| ≤ V (broadcast).
+
+    Accelerate first (s = +1) iff X > (v0 + v1) T / 2. Mirrored to that case: A solves
+    X = (2 v_p² - v0² - v1²) / (2A), v_p = (A T + v0 + v1)/2, i.e.
+    T² A² + 2 (T (v0 + v1) - 2X) A - (v1 - v0)² = 0, whose one positive root is
+    A = (|q| + √(q² + T² (v1 - v0)²)) / T², q = T (v0 + v1) - 2X. If v_p > V the profile cruises at
+    V: X = V T - ((V - v0)² + (V - v1)²) / (2A) gives A, which needs V T > X (else infeasible).
+    V must be ≥ |v0| and |v1| (it is raised to them).
+    """
+    X_, a0, a1, T_ = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (X, v0, v1, T)))
+    q = T_ * (a0 + a1) - 2.0 * X_
+    s = np.where(q <= 0.0, 1.0, -1.0)
+    Xm, b0, b1 = s * X_, s * a0, s * a1  # mirrored: accelerate first, q_m = -|q|
+    T2 = T_ * T_
+    A = (np.abs(q) + np.sqrt(q * q + T2 * (b1 - b0) ** 2)) / T2
+    vp = 0.5 * (A * T_ + b0 + b1)
+    Vm = np.maximum(np.asarray(V, dtype=np.float64), np.maximum(np.abs(a0), np.abs(a1)))
+    capped = vp > Vm
+    room = Vm * T_ - Xm
+    with np.errstate(divide="ignore", invalid="ignore"):
+        A_cap = ((Vm - b0) ** 2 + (Vm - b1) ** 2) / (2.0 * room)
+    feasible = ~capped | (room > 0.0)
+    A = np.where(capped, np.where(room > 0.0, A_cap, np.inf), A)
+    v_peak = s * np.where(capped, Vm, vp)
+    return BangBang(A, s, v_peak, capped, feasible)
+
+
+def profile_position(v0: ArrayLike, v_peak: ArrayLike, s: ArrayLike, A: ArrayLike,
+                     capped: ArrayLike, T: ArrayLike, v1: ArrayLike, tau: ArrayLike) -> Array:
+    """x(τ) (m) along the profile of `bang_bang_1d` (its A, s, v_p) at 0 ≤ τ ≤ T (broadcast).
+
+    Phases: s A from v0 to v_p, then (capped) cruise at v_p, then -s A down to v1.
+    """
+    v0_, vp, s_, A_, cap, T_, v1_, t = np.broadcast_arrays(
+        *(np.asarray(x, dtype=np.float64) for x in (v0, v_peak, s, A, capped, T, v1, tau)))
+    a = s_ * A_
+    safe = np.where(np.abs(a) > _TINY, a, 1.0)
+    t1 = np.where(np.abs(a) > _TINY, np.clip((vp - v0_) / safe, 0.0, T_), T_)
+    t2 = np.where(cap > 0.5, np.clip(T_ - (vp - v1_) / safe, t1, T_), t1)
+    ta = np.minimum(t, t1)
+    x = v0_ * ta + 0.5 * a * ta * ta
+    x1 = v0_ * t1 + 0.5 * a * t1 * t1
+    tc = np.clip(t - t1, 0.0, t2 - t1)
+    x = np.where(t > t1, x1 + vp * tc, x)
+    td = np.clip(t - t2, 0.0, None)
+    x2 = x1 + vp * (t2 - t1)
+    return np.asarray(np.where(t > t2, x2 + vp * td - 0.5 * a * td * td, x))
+
+
+# ------------------------------------------------------------------------------------------
+# Wheel capacity of a box of world accelerations
+# ------------------------------------------------------------------------------------------
+
+
+def axis_wheel_coefficients(limits: WheelLimits, theta: float, e1: ArrayLike, e2: ArrayLike
+                            ) -> tuple[Array, Array]:
+    """(|D_i·e_1|, |D_i·e_2|), D = J_v Bᵀ(θ): the rim acceleration (m/s²) of wheel i per m/s² of
+    world acceleration along e_1 and e_2 (the Ḃ v term of (3.15) aside). A box ±A_1 e_1 ± A_2 e_2
+    fits iff max_i |D_i·e_1| A_1 + |D_i·e_2| A_2 ≤ r α; the same for speeds with r ω."""
+    D = limits.J[:, :2] @ B(theta).T
+    return (np.abs(D @ np.asarray(e1, dtype=np.float64)),
+            np.abs(D @ np.asarray(e2, dtype=np.float64)))
+
+
+def box_load(c1: Array, c2: Array, x1: ArrayLike, x2: ArrayLike) -> Array:
+    """max_i c1_i |x1| + c2_i |x2| (broadcast over x1, x2): the largest rim value of the box."""
+    a1 = np.abs(np.asarray(x1, dtype=np.float64))[..., None]
+    a2 = np.abs(np.asarray(x2, dtype=np.float64))[..., None]
+    return np.asarray(np.max(c1 * a1 + c2 * a2, axis=-1))
+
+
+# ------------------------------------------------------------------------------------------
+# Earliest rendezvous
+# ------------------------------------------------------------------------------------------
+
+
+Targets = Callable[[Array], tuple[Array, Array]]
+"""T (K, M) -> (X (K, M, 2), v_target (K, M, 2)): displacement and velocity in the plan axes."""
+
+
+@dataclass(frozen=True, eq=False)
+class Rendezvous:
+    """Per candidate target k: whether a meeting was found within the grid, t* (s; inf if not),
+    and the two axes' profiles at t*: A (K, 2) m/s², s (K, 2), v_peak (K, 2) m/s, capped (K, 2),
+    the target's velocity at t* (K, 2) m/s and the displacement X(t*) (K, 2) m, plan axes."""
+
+    found: NDArray[np.bool_]
+    t: Array
+    A: Array
+    s: Array
+    v_peak: Array
+    capped: NDArray[np.bool_]
+    v_target: Array
+    X: Array
+
+    def first_acceleration(self) -> Array:
+        """s A (K, 2): the command of the profile's first phase, plan axes (0 where not found)."""
+        return np.where(self.found[:, None], self.s * self.A, 0.0)
+
+
+def _evaluate(targets: Targets, T: Array, v0: Array, c1: Array, c2: Array, cap_a: float,
+              cap_v: float) -> tuple[NDArray[np.bool_], BangBang, Array, Array]:
+    """Feasibility of meeting each target at each T (K, M) and the profiles (K, M, 2)."""
+    X, v1 = targets(T)
+    Tb = T[..., None]
+    free = bang_bang_1d(X, v0, v1, Tb)
+    # Speed bound: the free peaks scaled back onto the wheel-speed box, per axis.
+    load_v = box_load(c1, c2, free.v_peak[..., 0], free.v_peak[..., 1])
+    k = np.minimum(1.0, cap_v / np.maximum(load_v, _TINY))
+    bb = bang_bang_1d(X, v0, v1, Tb, k[..., None] * np.abs(free.v_peak) + 1e-9)
+    load_a = box_load(c1, c2, bb.A[..., 0], bb.A[..., 1])
+    ok = np.all(bb.feasible, axis=-1) & (load_a <= cap_a)
+    return ok, bb, X, v1
+
+
+def earliest_rendezvous(targets: Targets, n_targets: int, v0: ArrayLike, c1: Array, c2: Array,
+                        cap_a: float, cap_v: float, grid: Array = DEFAULT_TIME_GRID
+                        ) -> Rendezvous:
+    """The first T of `grid` (then refined) at which each target can be met (module docstring).
+
+    v0: the robot velocity in the plan axes (m/s); c1, c2: `axis_wheel_coefficients`; cap_a,
+    cap_v: the rim acceleration (m/s²) and speed (m/s) the box may use.
+    """
+    v = np.asarray(v0, dtype=np.float64)
+    K = n_targets
+    Tg = np.broadcast_to(grid, (K, grid.size))
+    ok, _, _, _ = _evaluate(targets, Tg, v, c1, c2, cap_a, cap_v)
+    found = ok.any(axis=1)
+    j = np.argmax(ok, axis=1)
+    hi = np.where(found, grid[j], grid[-1])
+    lo = np.where(found & (j > 0), grid[np.maximum(j - 1, 0)], 0.0)
+    frac = np.arange(1, _REFINE + 1) / _REFINE
+    Tf = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+    okf, bbf, Xf, v1f = _evaluate(targets, Tf, v, c1, c2, cap_a, cap_v)
+    jf = np.argmax(okf, axis=1)  # the last column (hi) is feasible where found
+    rows = np.arange(K)
+    return Rendezvous(
+        found=found, t=np.where(found, Tf[rows, jf], math.inf),
+        A=bbf.A[rows, jf], s=bbf.s[rows, jf], v_peak=bbf.v_peak[rows, jf],
+        capped=bbf.capped[rows, jf], v_target=v1f[rows, jf], X=Xf[rows, jf])
+
+
+# ------------------------------------------------------------------------------------------
+# The final approach: the closing curve
+# ------------------------------------------------------------------------------------------
+
+
+def closing_speed(u: ArrayLike, r_f: float, v_c: float, a_c: float) -> Array:
+    """v(u) = √(v_c² + 2 a_c (u - R_f)) (m/s): the closing speed at u m ahead of the ball's centre
+    on its path that decelerates (relative to the ball) at a_c to v_c at contact (u = R_f)."""
+    gap = np.maximum(np.asarray(u, dtype=np.float64) - r_f, 0.0)
+    return np.asarray(np.sqrt(v_c * v_c + 2.0 * a_c * gap))
+
+
+def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
+                 closing: ArrayLike | None = None, a_1: float | None = None) -> Array:
+    """Time (s) to contact from u m ahead of the ball on its path, closing at s0 m/s (≥ 0).
+
+    On the curve (s0 = v(u), the default): (v(u) - v_c)/a_c. Slower (s0 < v(u)): the closing
+    speeds up at a_1 (default a_c) until it meets the curve, where s0² + 2 a_1 (u - u_m) equals
+    v(u_m)² = v_c² + 2 a_c (u_m - R_f), at s_m = v(u_m); then it follows the curve:
+    (s_m - s0)/a_1 + (s_m - v_c)/a_c. Faster than the curve it cannot meet the ball at v_c: inf.
+    """
+    uu = np.asarray(u, dtype=np.float64)
+    v = closing_speed(uu, r_f, v_c, a_c)
+    if closing is None:
+        return np.asarray((v - v_c) / a_c)
+    a1 = a_c if a_1 is None else a_1
+    s0 = np.asarray(closing, dtype=np.float64)
+    u_m = (s0 * s0 - v_c * v_c + 2.0 * a1 * uu + 2.0 * a_c * r_f) / (2.0 * (a1 + a_c))
+    s_m = closing_speed(u_m, r_f, v_c, a_c)
+    t = (s_m - s0) / a1 + (s_m - v_c) / a_c
+    return np.asarray(np.where(s0 <= v + 1e-9, t, np.inf))
+
+
+# ------------------------------------------------------------------------------------------
+# The approach: which target to plan for
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlanningParams:
+    """Parameters of mode "planned"; lengths in m, speeds m/s, accelerations m/s², times s.
+
+    accel_margin, speed_margin: the shares of r α^a_MAX and r ω^a_MAX the planned box may load
+      (the rest absorbs prediction errors, noise and the Ḃ v of turning, (3.15)).
+    angular_reserve: the least share of r α^a_MAX kept for α in the plan (|α| if larger).
+    closing_decel_m_s2, closing_accel_m_s2: a_c, the deceleration relative to the ball along
+      the closing curve, and a_1, the acceleration towards it of a robot slower than the curve.
+    line_targets_m, closing_fractions: the targets on the ball's path: u m ahead of its centre,
+      closing at each fraction of the curve's v(u) (0: with the ball's velocity, as I of 4.2.2).
+    side_ahead_m, side_offset_m: the two side targets (beside and ahead of the ball, at rest
+      relative to it) used when no target on the path can be reached without passing the ball.
+    clearance_m: least robot-centre to ball-centre distance of a plan off the ball's path
+      (hexagon circumradius 0.22 m + ball 0.11 m + 0.10 m); on it (|w| ≤ line_tol_m, ahead
+      of R_f) the robot may come closer: the ball then meets the front face.
+    closing_lateral_tol_m, closing_lateral_speed_m_s, closing_speed_tol_m_s,
+      closing_heading_tol_rad: how close to the ball's path (and facing the ball) the robot
+      must be for the closing law to take over; three times these hand back to planning.
+    closing_speed_gain_rad_s, closing_lateral_pole_rad_s: the closing law's speed loop gain and
+      the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
+    contact_tol_m: the closing law hands over to the hold once u ≤ R_f + this.
+    release_m: in the hold, a ball estimated farther than R_f + this is lost: plan again.
+    direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
+      meaningless); a ball never seen faster is approached from the robot's side.
+    switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
+    """
+
+    accel_margin: float = 0.88
+    speed_margin: float = 0.95
+    angular_reserve: float = 0.05
+    closing_decel_m_s2: float = 1.2
+    closing_accel_m_s2: float = 1.5
+    line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6, 0.8, 1.1, 1.6)
+    closing_fractions: tuple[float, ...] = (0.0, 0.5, 1.0)
+    side_ahead_m: float = 0.5
+    side_offset_m: float = 0.55
+    clearance_m: float = 0.43
+    line_tol_m: float = 0.03
+    closing_lateral_tol_m: float = 0.04
+    closing_lateral_speed_m_s: float = 0.15
+    closing_speed_tol_m_s: float = 0.2
+    closing_heading_tol_rad: float = 0.15
+    closing_speed_gain_rad_s: float = 5.0
+    closing_lateral_pole_rad_s: float = 2.5
+    contact_tol_m: float = 0.015
+    release_m: float = 0.15
+    direction_speed_m_s: float = 0.15
+    switch_bonus_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("accel_margin", "speed_margin"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)!r}")
+        if not 0.0 <= self.angular_reserve < self.accel_margin:
+            raise ValueError("angular_reserve must be in [0, accel_margin)")
+        positive = ("closing_decel_m_s2", "closing_accel_m_s2", "side_ahead_m", "side_offset_m",
+                    "clearance_m", "line_tol_m", "closing_lateral_tol_m",
+                    "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
+                    "closing_heading_tol_rad", "closing_speed_gain_rad_s",
+                    "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
+                    "direction_speed_m_s")
+        for name in positive:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not self.line_targets_m or not all(u > 0.0 for u in self.line_targets_m):
+            raise ValueError("line_targets_m must be non-empty and positive")
+        if not self.closing_fractions or not all(0.0 <= f <= 1.0 for f in self.closing_fractions):
+            raise ValueError("closing_fractions must be non-empty, each in [0, 1]")
+        if math.hypot(self.side_ahead_m, self.side_offset_m) <= self.clearance_m:
+            raise ValueError("the side targets must lie beyond clearance_m")
+        if not self.switch_bonus_s >= 0.0:
+            raise ValueError(f"switch_bonus_s must be >= 0, got {self.switch_bonus_s!r}")
+
+
+BallPath = Callable[[Array], tuple[Array, Array]]
+"""τ (any shape) -> (p_b(τ), ṗ_b(τ)) (shape + (2,)), m and m/s, world: the ball's prediction."""
+
+
+@dataclass(frozen=True, eq=False)
+class ApproachPlan:
+    """The chosen plan: the first step's world acceleration a (m/s²); t_meet, t* of its target
+    (s); t_total, t* plus the planned rest to contact (s); the target's name; the least
+    robot-ball centre distance along it off the ball's path (m); `found` False if no target could
+    be met within the time grid (a is then a fallback); `candidates`: (name, t*, t_total, least
+    distance) of every target considered, for diagnostics."""
+
+    a_world: Array
+    t_meet: float
+    t_total: float
+    target: str
+    clearance_m: float
+    found: bool
+    candidates: tuple[tuple[str, float, float, float], ...] = ()
+
+
+def _perp(d: Array) -> Array:
+    return np.array([-d[1], d[0]])
+
+
+def line_targets(r_f: float, v_c: float, prm: PlanningParams) -> tuple[Array, Array, Array]:
+    """(u, closing speed s0, time to contact) of the targets on the ball's path."""
+    u = np.repeat(np.asarray(prm.line_targets_m, dtype=np.float64), len(prm.closing_fractions))
+    f = np.tile(np.asarray(prm.closing_fractions, dtype=np.float64), len(prm.line_targets_m))
+    s0 = f * closing_speed(u, r_f, v_c, prm.closing_decel_m_s2)
+    tail = closing_time(u, r_f, v_c, prm.closing_decel_m_s2, s0, prm.closing_accel_m_s2)
+    return u, s0, tail
+
+
+def _side_tail(limits: WheelLimits, d: Array, cap_a: float, cap_v: float, r_f: float,
+               v_c: float, prm: PlanningParams) -> float:
+    """Time (s) from a side target (at rest relative to the ball) to contact, via the best target
+    on the path; the ball's frame taken as inertial, the robot facing the ball (θ = ∠(-d))."""
+    n = _perp(d)
+    c1, c2 = axis_wheel_coefficients(limits, math.atan2(-d[1], -d[0]), d, n)
+    u, s0, tail = line_targets(r_f, v_c, prm)
+    X = np.stack([u - prm.side_ahead_m, np.full_like(u, -prm.side_offset_m)], axis=-1)
+    V = np.stack([-s0, np.zeros_like(u)], axis=-1)
+
+    def targets(T: Array) -> tuple[Array, Array]:
+        shape = T.shape + (2,)
+        return np.broadcast_to(X[:, None, :], shape), np.broadcast_to(V[:, None, :], shape)
+
+    rv = earliest_rendezvous(targets, u.size, np.zeros(2), c1, c2, cap_a, cap_v)
+    return float(np.min(rv.t + tail))
+
+
+def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: float, ball_path: BallPath,
+                  d: ArrayLike, limits: WheelLimits, cap_a: float, cap_v: float, r_f: float,
+                  v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None
+                  ) -> ApproachPlan:
+    """The time-optimal approach to the ball's path ahead of it, and its first step (m/s²).
+
+    Targets, in the ball's path frame (d along the path, n = d rotated by +90°): states on the
+    path, u = line_targets_m ahead of the ball, moving towards it at a fraction of the closing
+    speed v(u) (`closing_speed`; fraction 0 is I of 4.2.2 with the ball's velocity), from which
+    the closing law meets the ball at v_c in `closing_time`; and two side targets (side_ahead_m,
+    ±side_offset_m), at rest relative to the ball, to go round it when no target on the path can
+    be reached without passing it. For each, t* is found with `earliest_rendezvous` in the axes
+    (d, n) with the wheel coefficients at θ; the robot's path along each profile is sampled
+    against the ball's predicted path, and a target whose plan comes closer than clearance_m
+    (off the path) is unsafe. The safe target with the least t* + time to contact (for a side
+    target via the best target on the path) wins, `previous` with a bonus of switch_bonus_s; if
+    none is safe, the one coming least close. The command is the constant acceleration that puts
+    the robot where its profile is after one step.
+    """
+    p, v = np.asarray(p_r, dtype=np.float64), np.asarray(v_r, dtype=np.float64)
+    du = np.asarray(d, dtype=np.float64)
+    n = _perp(du)
+    u_l, s_l, tail_l = line_targets(r_f, v_c, prm)
+    L = u_l.size
+    off = np.concatenate([np.stack([u_l, np.zeros(L)], axis=-1),
+                          [[prm.side_ahead_m, prm.side_offset_m],
+                           [prm.side_ahead_m, -prm.side_offset_m]]])
+    vel = np.concatenate([np.stack([-s_l, np.zeros(L)], axis=-1), np.zeros((2, 2))])
+    labels = [f"path {u:.2f} m at {s:.2f} m/s" for u, s in zip(u_l, s_l)] + ["side +", "side -"]
+    K = len(labels)
+    c1, c2 = axis_wheel_coefficients(limits, theta, du, n)
+    v0 = np.array([v @ du, v @ n])
+
+    def targets(T: Array) -> tuple[Array, Array]:
+        pb, vb = ball_path(T)
+        rel = pb - p
+        X = np.stack([rel @ du, rel @ n], axis=-1) + off[:, None, :]
+        V = np.stack([vb @ du, vb @ n], axis=-1) + vel[:, None, :]
+        return X, V
+
+    rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v)
+    t_meet = np.where(rv.found, rv.t, 0.0)
+
+    # The robot's planned path against the ball's predicted one.
+    frac = np.linspace(0.0, 1.0, 13)[1:]
+    tau = t_meet[:, None] * frac[None, :]
+    x = [profile_position(v0[k], rv.v_peak[:, k:k + 1], rv.s[:, k:k + 1], rv.A[:, k:k + 1],
+                          rv.capped[:, k:k + 1], t_meet[:, None], rv.v_target[:, k:k + 1], tau)
+         for k in range(2)]
+    pb, _ = ball_path(tau)
+    rel_u = (p @ du) + x[0] - pb @ du
+    rel_w = (p @ n) + x[1] - pb @ n
+    on_path = (rel_u >= r_f) & (np.abs(rel_w) <= prm.line_tol_m)
+    gap = np.where(on_path, np.inf, np.hypot(rel_u, rel_w))
+    least = np.min(gap, axis=1)
+    depth = np.maximum(prm.clearance_m - least, 0.0)
+
+    tail = np.empty(K)
+    tail[:L] = tail_l
+    safe_line = rv.found[:L] & (depth[:L] <= 0.0)
+    # The side targets only when no target on the path is safe: they are detours.
+    tail[L:] = (math.inf if safe_line.any()
+                else _side_tail(limits, du, cap_a, cap_v, r_f, v_c, prm))
+    total = np.where(rv.found, rv.t + tail, math.inf)
+    table = tuple((labels[i], float(rv.t[i]), float(total[i]), float(least[i])) for i in range(K))
+    score = total - np.array([prm.switch_bonus_s if lab == previous else 0.0 for lab in labels])
+    safe = rv.found & (depth <= 0.0) & np.isfinite(total)
+    if safe.any():
+        k = int(np.argmin(np.where(safe, score, math.inf)))
+    elif rv.found.any():
+        k = int(np.argmin(np.where(rv.found, depth + 1e-3 * np.minimum(score, 1e3), math.inf)))
+    else:  # nothing within the grid: head for I's state at full capacity
+        pb0, vb0 = ball_path(np.zeros(1))
+        want = (pb0[0] + u_l[0] * du - p) + (vb0[0] - v)
+        norm = float(np.hypot(*want))
+        a = want / norm * cap_a / max(float(np.max(c1 + c2)), _TINY) if norm > 0 else np.zeros(2)
+        return ApproachPlan(a, math.inf, math.inf, "none", float(least.min()), False, table)
+
+    # One step of the chosen profile: the constant acceleration reaching its position at h.
+    if rv.t[k] > 0.0:
+        h = min(step_s, float(rv.t[k]))
+        hx = [float(profile_position(v0[j], rv.v_peak[k, j], rv.s[k, j], rv.A[k, j],
+                                     rv.capped[k, j], rv.t[k], rv.v_target[k, j], h))
+              for j in range(2)]
+        a_plan = np.array([2.0 * (hx[j] - v0[j] * h) / (h * h) for j in range(2)])
+    else:
+        a_plan = rv.s[k] * rv.A[k]
+    return ApproachPlan(a_plan[0] * du + a_plan[1] * n, float(rv.t[k]), float(total[k]),
+                        labels[k], float(least[k]), True, table)
+
+
+def on_closing_curve(u: float, w: float, du: float, dw: float, heading_error: float,
+                     r_f: float, v_c: float, prm: PlanningParams, scale: float = 1.0) -> bool:
+    """Whether the closing law can take the robot from here (u, w m from the ball's centre along
+    and across its path, moving at u̇, ẇ m/s relative to it, heading_error rad off the ball's
+    bearing): on the ball's path, facing it, and not faster towards it than the closing curve
+    allows (slower is fine: the law speeds up onto the curve), within the tolerances (times
+    `scale`: 3 for staying on it)."""
+    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2))
+    return (r_f < u <= max(prm.line_targets_m) + 0.1 * scale
+            and abs(w) <= scale * prm.closing_lateral_tol_m
+            and abs(dw) <= scale * prm.closing_lateral_speed_m_s
+            and -v - scale * prm.closing_speed_tol_m_s <= du <= scale * _CLOSING_AWAY_M_S
+            and abs(heading_error) <= scale * prm.closing_heading_tol_rad)
+
+
+def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v_c: float,
+                         prm: PlanningParams) -> tuple[float, float]:
+    """(ü, ẅ) (m/s², relative to the ball, along and across its path): the closing law.
+
+    Along the path the relative speed follows u̇_d = -v(u) (`closing_speed`) with its
+    feed-forward ü_d = a_c (-u̇)/v(u) and a speed loop of gain k: ü = ü_d + k (u̇_d - u̇), the
+    speeding-up towards the ball limited to a_1 (`closing_time`'s model); it meets the ball at
+    v_c. Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
+    """
+    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2))
+    ff = prm.closing_decel_m_s2 * max(-du, 0.0) / v if u > r_f else 0.0
+    ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
+    lam = prm.closing_lateral_pole_rad_s
+    return ddu, -2.0 * lam * dw - lam * lam * w
