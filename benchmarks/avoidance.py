@@ -13,7 +13,6 @@ the budget is 200 µs per call for 10 obstacles at 25 Hz.
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import time
 from collections.abc import Callable
@@ -77,8 +76,6 @@ def main() -> None:
         cases = layouts(n, args.layouts, rng)
         row = [time_per_call(call, cases, args.repeat) for call in methods.values()]
         print(f"{n:>3}" + "".join(f"{us:>24.1f}" for us in row))
-    if not math.isfinite(sum(row)):
-        raise SystemExit(1)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ Output: `AvoidanceResult`: the command of the same kind (m/s or m/s², world fra
 was changed, which obstacles shaped it, whether the goal is unreachable, and diagnostics.
 Parameters: `AvoidanceParams`: radius of the steered body and the margin kept between surfaces
 (m), a planning slack (m), the cost weights c1, c2 of (5.8), the speed (m/s) and acceleration
-(m/s²) limits, the braking fraction, the horizon for moving obstacles (s).
+(m/s²) limits, the braking fraction, the horizon for moving obstacles (s), the look-ahead
+without a goal (m), the static-speed threshold (m/s), the cost of slowing down (5.8 units).
 
 Thesis: 5.3 (5.1)-(5.8) and the cluster steps 1-4, 5.4 (5.9)-(5.19), 5.5 (5.20)-(5.21).
 
@@ -63,7 +64,7 @@ form: the next velocity v + a_d T (5.20); velocity form with v and T: see step 0
    robot can wrap round the edge obstacle towards the goal at its endpoint.
 Swing: the velocity changes from v at max_accel_m_s2 along the chord to the new one; the
 parabola the robot then follows relative to each obstacle, and the safety condition of the new
-relative velocity from where it ends, must keep the hard radius (`_transition_clearance`).
+relative velocity from where it ends, must keep the hard radius (`_swing_keeps_margin`).
 
 Deviations from the printed text, with reasons (also at the code):
 - (5.1): d_min = d_obs |sin α_obs|, for obstacles ahead (cos α_obs > 0); an obstacle counts if
@@ -918,8 +919,8 @@ def _keep_desired(
             if k == 1.0:
                 return None  # v_d is unsafe: detour (steps 3-4)
             continue
-        if _transition_clearance(vel[0], vel[1], k * W, tw, obs, params.max_accel_m_s2,
-                                 target, params.horizon_s) >= 0.0:
+        if _swing_keeps_margin(vel[0], vel[1], k * W, tw, obs, params.max_accel_m_s2, target,
+                               params.horizon_s):
             return (wx, wy, 1.0) if k == 1.0 else (k * W * cw, k * W * sw, k)
     return None
 
@@ -985,7 +986,7 @@ def _detour(
             else:
                 out.side, out.gamma, edge, k = -1, g_neg, e_neg, k_neg
             out.edge_k = edge.k if edge is not None else -1
-            out.k = max(k, 0.0)
+            out.k = k if k >= 0.0 else 1.0  # no safe swing either way: the thesis' choice
             ex, ey = math.cos(theta_d + out.gamma), math.sin(theta_d + out.gamma)
             out.u = (V * out.k * ex, V * out.k * ey)  # (5.12): the speed is kept if k = 1
             if out.k == 1.0 and reach is not None and vel is not None:
@@ -1065,11 +1066,11 @@ def _reachable_speed(vx: float, vy: float, ex: float, ey: float, step: float,
     return max(0.0, min(max(target, along - h), along + h))
 
 
-def _transition_clearance(
+def _swing_keeps_margin(
     vx: float, vy: float, V: float, theta: float, obs: list[_Obs], a_max: float,
     target: tuple[float, float], horizon_s: float, ell: float = math.inf,
-) -> float:
-    """Least margin (m, < 0: broken) to the hard discs while swinging from v to V e(θ).
+) -> bool:
+    """Can the robot swing from v to V e(θ) and go on without entering any hard disc?
 
     The velocity changes at a_max along the chord, taking t = |V e(θ) - v| / a_max; relative
     to each obstacle the robot follows q(τ) = q_0 + w_0 τ + (w_1 - w_0) τ² / (2t) meanwhile
@@ -1080,40 +1081,39 @@ def _transition_clearance(
     """
     ux, uy = V * math.cos(theta), V * math.sin(theta)
     t = math.hypot(ux - vx, uy - vy) / a_max
-    # What is left to the goal from where the swing ends: the horizon of (5.1) from there.
-    travel = 0.5 * math.hypot(vx + ux, vy + uy) * t
-    L_end = min(math.hypot(target[0] - 0.5 * (vx + ux) * t, target[1] - 0.5 * (vy + uy) * t),
-                max(ell - travel, 0.0))
-    worst = math.inf
+    mx, my = 0.5 * (vx + ux) * t, 0.5 * (vy + uy) * t  # the robot's own displacement
+    L_end = min(math.hypot(target[0] - mx, target[1] - my),
+                max(ell - math.hypot(mx, my), 0.0))
     for o in obs:
         if o.stop_short:
             continue
-        qx, qy = o.d * -math.cos(o.phi), o.d * -math.sin(o.phi)  # robot relative to obstacle
+        r = o.r_hard
+        qx, qy = -o.d * math.cos(o.phi), -o.d * math.sin(o.phi)  # robot relative to obstacle
         w0x, w0y = vx - o.vx, vy - o.vy
         w1x, w1y = ux - o.vx, uy - o.vy
-        closest = o.d
         ex, ey = qx + 0.5 * (w0x + w1x) * t, qy + 0.5 * (w0y + w1y) * t  # where the swing ends
-        if t > 0.0 and o.d - o.r_hard < max(math.hypot(w0x, w0y), math.hypot(w1x, w1y)) * t:
+        if t > 0.0 and o.d - r < max(math.hypot(w0x, w0y), math.hypot(w1x, w1y)) * t:
             ax, ay = (w1x - w0x) / t, (w1y - w0y) / t
             px_, py_ = qx, qy
             for f in (0.25, 0.5, 0.75):
                 tau = f * t
                 nx_ = qx + w0x * tau + 0.5 * ax * tau * tau
                 ny_ = qy + w0y * tau + 0.5 * ay * tau * tau
-                closest = min(closest, _segment_distance(px_, py_, nx_, ny_))
+                if _segment_distance(px_, py_, nx_, ny_) < r:
+                    return False
                 px_, py_ = nx_, ny_
-            closest = min(closest, _segment_distance(px_, py_, ex, ey))
-        margin = closest - o.r_hard
+            if _segment_distance(px_, py_, ex, ey) < r:
+                return False
         w1 = math.hypot(w1x, w1y)
         d1 = math.hypot(ex, ey)
-        if w1 > _SPEED_EPS and d1 > o.r_hard:
+        if d1 < r:
+            return False
+        if w1 > _SPEED_EPS:
             alpha = math.atan2(w1y, w1x) - math.atan2(-ey, -ex)
-            entry = entry_distance(d1, alpha, o.r_hard)
             reach = L_end if not o.moving else w1 * horizon_s
-            if entry <= reach:
-                margin = min(margin, d1 * abs(math.sin(alpha)) - o.r_hard)
-        worst = min(worst, margin)
-    return worst
+            if entry_distance(d1, alpha, r) <= reach:
+                return False
+    return True
 
 
 def _endpoint_distance(edge: _Obs | None, L: float) -> float:
@@ -1126,13 +1126,13 @@ def _swing_speed_factor(
     params: AvoidanceParams, target: tuple[float, float], ell: float = math.inf,
 ) -> float:
     """Largest k of the ladder with k V e(θ) safe and reachable from v keeping the margin
-    (`_transition_clearance`, up to the endpoint ℓ); -1 if none."""
+    (`_swing_keeps_margin`, up to the endpoint ℓ); -1 if none."""
     c, s = math.cos(theta), math.sin(theta)
     for k in _SPEED_LADDER:
         if k < 1.0 and _velocity_blocked(k * V * c, k * V * s, relevant):
             continue
-        if _transition_clearance(vel[0], vel[1], k * V, theta, obs, params.max_accel_m_s2,
-                                 target, params.horizon_s, ell) >= 0.0:
+        if _swing_keeps_margin(vel[0], vel[1], k * V, theta, obs, params.max_accel_m_s2, target,
+                               params.horizon_s, ell):
             return k
     return -1.0
 

@@ -131,12 +131,14 @@ def profile_position(v0: ArrayLike, v_peak: ArrayLike, s: ArrayLike, A: ArrayLik
 # ------------------------------------------------------------------------------------------
 
 
-def axis_wheel_coefficients(limits: WheelLimits, theta: float, e1: ArrayLike, e2: ArrayLike
-                            ) -> tuple[Array, Array]:
+def axis_wheel_coefficients(limits: WheelLimits, theta: ArrayLike, e1: ArrayLike,
+                            e2: ArrayLike) -> tuple[Array, Array]:
     """(|D_i·e_1|, |D_i·e_2|), D = J_v Bᵀ(θ): the rim acceleration (m/s²) of wheel i per m/s² of
     world acceleration along e_1 and e_2 (the Ḃ v term of (3.15) aside). A box ±A_1 e_1 ± A_2 e_2
-    fits iff max_i |D_i·e_1| A_1 + |D_i·e_2| A_2 ≤ r α; the same for speeds with r ω."""
-    D = limits.J[:, :2] @ B(theta).T
+    fits iff max_i |D_i·e_1| A_1 + |D_i·e_2| A_2 ≤ r α; the same for speeds with r ω. Several
+    orientations θ stack their rows: the box then fits at each of them."""
+    rows = [limits.J[:, :2] @ B(float(th)).T for th in np.atleast_1d(theta)]
+    D = np.vstack(rows)
     return (np.abs(D @ np.asarray(e1, dtype=np.float64)),
             np.abs(D @ np.asarray(e2, dtype=np.float64)))
 
@@ -263,7 +265,8 @@ class PlanningParams:
 
     accel_margin, speed_margin: the shares of r α^a_MAX and r ω^a_MAX the planned box may load
       (the rest absorbs prediction errors, noise and the Ḃ v of turning, (3.15)).
-    angular_reserve: the least share of r α^a_MAX kept for α in the plan (|α| if larger).
+    angular_reserve: the share of r α^a_MAX kept out of the plan for α (which has what the
+      linear command leaves while planning).
     closing_decel_m_s2, closing_accel_m_s2: a_c, the deceleration relative to the ball along
       the closing curve, and a_1, the acceleration towards it of a robot slower than the curve.
     line_targets_m, closing_fractions: the targets on the ball's path: u m ahead of its centre,
@@ -283,11 +286,14 @@ class PlanningParams:
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
+    turn_coupling_m_s2: while planning, the heading may turn at ω ≤ this / |ṗ_r| (the ω|v| of
+      linear acceleration turning costs, (3.15); `InterceptionParams.turn_coupling_m_s2` in
+      the other modes).
     """
 
     accel_margin: float = 0.88
     speed_margin: float = 0.95
-    angular_reserve: float = 0.05
+    angular_reserve: float = 0.08
     closing_decel_m_s2: float = 1.2
     closing_accel_m_s2: float = 1.5
     line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6, 0.8, 1.1, 1.6)
@@ -306,6 +312,7 @@ class PlanningParams:
     release_m: float = 0.15
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
+    turn_coupling_m_s2: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("accel_margin", "speed_margin"):
@@ -318,7 +325,7 @@ class PlanningParams:
                     "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
                     "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
-                    "direction_speed_m_s")
+                    "direction_speed_m_s", "turn_coupling_m_s2")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -385,7 +392,7 @@ def _side_tail(limits: WheelLimits, d: Array, cap_a: float, cap_v: float, r_f: f
     return float(np.min(rv.t + tail))
 
 
-def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: float, ball_path: BallPath,
+def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: BallPath,
                   d: ArrayLike, limits: WheelLimits, cap_a: float, cap_v: float, r_f: float,
                   v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None
                   ) -> ApproachPlan:
@@ -402,7 +409,9 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: float, ball_path: BallP
     (off the path) is unsafe. The safe target with the least t* + time to contact (for a side
     target via the best target on the path) wins, `previous` with a bonus of switch_bonus_s; if
     none is safe, the one coming least close. The command is the constant acceleration that puts
-    the robot where its profile is after one step.
+    the robot where its profile is after one step. θ may list several orientations (the present
+    one and the one the robot turns to): the box then fits the wheels at each, so that the
+    deceleration planned for is still there once the robot has turned.
     """
     p, v = np.asarray(p_r, dtype=np.float64), np.asarray(v_r, dtype=np.float64)
     du = np.asarray(d, dtype=np.float64)

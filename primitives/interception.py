@@ -908,11 +908,12 @@ class Interceptor:
     # --- the work, delegated ------------------------------------------------------------------
 
     def _orient(self, robot: RobotState, ball: BallState, T: float,
-                target: OrientationReference | None = None) -> tuple[float, float]:
+                target: OrientationReference | None = None,
+                turn_coupling: float | None = None) -> tuple[float, float]:
         """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped.
 
-        `target` replaces the bearing as the reference (mode "planned" far from the ball);
-        λ(t) is returned all the same.
+        `target` replaces the bearing as the reference (mode "planned" while planning), and
+        `turn_coupling` the params' ω|v| allowance (m/s²); λ(t) is returned all the same.
         """
         prm = self.params
         try:
@@ -924,7 +925,8 @@ class Interceptor:
             ref = target
         # Turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of (3.15)).
         speed = float(np.hypot(*robot.v))
-        rate = min(prm.bearing_rate_limit_rad_s, prm.turn_coupling_m_s2 / max(speed, _TINY))
+        coupling = prm.turn_coupling_m_s2 if turn_coupling is None else turn_coupling
+        rate = min(prm.bearing_rate_limit_rad_s, coupling / max(speed, _TINY))
         shaped, self._bearing = shape_bearing(
             self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * self._alpha_limit,
             rate, prm.bearing_gain_rad_s, T)
@@ -990,9 +992,9 @@ class Interceptor:
         """PLANNED -> CLOSING -> BRAKING (the hold) -> DONE, back to PLANNED if the ball is lost.
 
         PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
-        wheel limits; the heading turns early to face the ball from ahead (∠(-d)), blending
-        into λ(t) as the robot comes round in front of the ball (within 45° of d), so that
-        little turning is left for when it moves fast (the ω|v| of (3.15)). CLOSING, once on
+        wheel limits, α with what is left; the heading turns early to ∠(-d), the bearing of the
+        ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
+        (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on
         the closing curve and facing the ball: `closing_acceleration` along and across the
         ball's path, facing λ(t). BRAKING at u ≤ R_f + contact_tol: (4.23) at K while the
         robot moves away from the ball (the ball presses on the front face), at no more than
@@ -1015,15 +1017,11 @@ class Interceptor:
         elif mode is M.BRAKING and float(np.hypot(*robot.v)) <= prm.stop_speed_m_s:
             mode = M.DONE
 
-        target = None
-        if mode is M.PLANNED and gap > 0.0:
-            theta_f = math.atan2(-d[1], -d[0])
-            face = face_point(robot.p, ball.p, ball.v - robot.v, ball.a - self._a_world_prev)
-            cos45 = math.sqrt(0.5)
-            k = min(max((u / gap - cos45) / (1.0 - cos45), 0.0), 1.0)
-            target = OrientationReference(theta_f + k * wrap_angle(face.theta_r - theta_f),
-                                          k * face.omega_r, k * face.alpha_r)
-        alpha, bearing = self._orient(robot, ball, T, target)
+        # While planning, the heading the robot will need at contact, ∠(-d) (λ(t) once on the
+        # ball's path ahead of it): turned to early, while slow, it needs no turning at speed.
+        target = (OrientationReference(math.atan2(-d[1], -d[0])) if mode is M.PLANNED
+                  else None)
+        alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
         heading_error = wrap_angle(robot.theta - bearing)
         if mode is M.CLOSING:
             if u <= r_f + pl.contact_tol_m:
@@ -1049,21 +1047,23 @@ class Interceptor:
                           alpha, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
 
-        rim_a = lim.r_m * lim.alpha_max_rad_s2
-        share = max(float(np.max(np.abs(lim.angular_wheels(alpha)))) * lim.r_m / rim_a,
-                    pl.angular_reserve)
-        cap_a = rim_a * (pl.accel_margin - share)
+        # A fixed share of the wheels for the plan, so that t* stays consistent from tick to
+        # tick; α gets what the linear command leaves (linear priority, 3.4).
+        cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
         cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
 
         def ball_path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return predict_ball(ball.p, ball.v, tau, prm.ball)
 
-        plan = plan_approach(robot.p, robot.v, robot.theta, ball_path, d, lim, cap_a,
+        headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
+        plan = plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
         self._target = plan.target
         a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
-        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
+        a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
+        w_lin = lim.linear_wheels(a)
+        alpha *= largest_fit(w_lin, lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target))
 

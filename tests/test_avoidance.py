@@ -2,9 +2,9 @@
 
 Closed loops run a point robot with a velocity servo (or an acceleration input) limited to
 2.2 m/s² and 2.5 m/s (ERRATA 9) at the 25 Hz navigation period, stabilizing to a goal with the
-chapter-3 laws wrapped by the avoider. Clearance is measured exactly over each 10 ms substep
-(obstacles and robot move linearly over it), from the robot's footprint to each obstacle's
-surface.
+chapter-3 laws wrapped by the avoider. Clearance is measured over each 10 ms substep (robot and
+obstacles taken to move linearly over it), from the robot's footprint to each obstacle's
+surface. The margin asked is 0.10 m; the avoider plans with 0.05 m of slack on top.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from dataclasses import dataclass, replace
 from types import ModuleType
 
 import numpy as np
-from numpy.typing import ArrayLike
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numpy.typing import ArrayLike
 
 from mermaid_lite.config import RobotConfig
 from mermaid_lite.messages import ObstacleEstimate
