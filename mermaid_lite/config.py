@@ -50,6 +50,7 @@ class RobotConfig(_Config, kw_only=True):
     chassis_height_m: Positive = 0.45
     flipper_gap_m: Positive = 0.22  # between the inner faces of the two flippers
     flipper_length_m: Positive = 0.13  # how far the flippers reach beyond the front face
+    flipper_thickness_m: Positive = 0.02
     ball_radius_m: Positive = 0.11  # the ball the robot is built for (R_f uses it)
 
     def __post_init__(self) -> None:
@@ -66,6 +67,14 @@ class RobotConfig(_Config, kw_only=True):
     def footprint_radius_m(self) -> float:
         """Circumradius of the hexagonal chassis: the robot's radius for clearance."""
         return self.chassis_apothem_m / math.cos(math.pi / 6.0)
+
+    @property
+    def body_radius_m(self) -> float:
+        """Radius of the smallest centred circle holding the chassis and the flippers: the
+        robot's size for clearance and obstacle avoidance."""
+        tip = math.hypot(self.chassis_apothem_m + self.flipper_length_m,
+                         self.flipper_gap_m / 2.0 + self.flipper_thickness_m)
+        return max(self.footprint_radius_m, tip)
 
     @property
     def ball_holding_distance_m(self) -> float:

@@ -16,8 +16,8 @@ from typing import Annotated, Literal, TypeVar
 import msgspec
 
 from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
-from mermaid_lite.scenario import (DribbleTaskParams, Goal, InterceptParams, StabilizeParams,
-                                   TrackParams)
+from mermaid_lite.scenario import (AvoidanceSpec, DribbleTaskParams, Goal, InterceptParams,
+                                   StabilizeParams, TrackParams)
 
 SCHEMA_VERSION = 1
 
@@ -245,6 +245,7 @@ class RosterEntry(msgspec.Struct, frozen=True, kw_only=True):
     track: TrackParams = TrackParams()
     intercept: InterceptParams = InterceptParams()
     dribble: DribbleTaskParams = DribbleTaskParams()
+    avoidance: AvoidanceSpec = AvoidanceSpec()
 
 
 class RunInfo(Message, frozen=True, kw_only=True):

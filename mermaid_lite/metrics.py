@@ -80,6 +80,8 @@ class RunMetrics:
     balls: list[tuple[float, float, float, float]] = field(default_factory=list)  # p, v
     ball_contacts: list[bool] = field(default_factory=list)  # the task robot touched it
     primitives: list[tuple[float, str]] = field(default_factory=list)  # (t, primitive in use)
+    robot_clearance: float = math.inf  # smallest robot surface to obstacle surface gap (m)
+    ball_clearance: float = math.inf  # the same for the ball
     periods: list[float] = field(default_factory=list)
     wheel_speed_max: float = 0.0
     wheel_accel_max: float = 0.0
@@ -102,10 +104,27 @@ class RunMetrics:
                 self.ball_contacts.append(robot.ball_contact)
         if message.ball is not None:
             self.balls.append((*message.ball.position, *message.ball.velocity))
+        self._clearances(message)
         target = next((o for o in message.obstacles if o.name == "target"), None)
         if target is not None:
             self.targets.append((*target.position, *target.velocity))
         self.collisions = message.collisions
+
+    def _clearances(self, message: Truth) -> None:
+        if not message.obstacles:
+            return
+        team, rid = self.task_robot
+        centres = np.array([o.position for o in message.obstacles])
+        radii = np.array([o.radius for o in message.obstacles])
+        robot = next((r for r in message.robots if (r.team, r.id) == (team, rid)), None)
+        if robot is not None:
+            gaps = np.linalg.norm(centres - robot.pose[:2], axis=1) - radii
+            self.robot_clearance = min(self.robot_clearance,
+                                       float(gaps.min()) - self.info.robot.body_radius_m)
+        if message.ball is not None:
+            gaps = np.linalg.norm(centres - message.ball.position, axis=1) - radii
+            self.ball_clearance = min(self.ball_clearance,
+                                      float(gaps.min()) - message.ball.radius)
 
     def trajectory_csv(self) -> str:
         """The task robot's ground truth per tick (velocity in the robot frame, as Figure 31)."""
@@ -143,6 +162,11 @@ class RunMetrics:
             "invalid_messages": sum(sum(c.values()) for c in invalid_by_node.values()),
             "invalid_messages_by_node": {k: v for k, v in sorted(invalid_by_node.items()) if v},
         }
+        if math.isfinite(self.robot_clearance):
+            dribbling = self.info.task == "dribble"
+            out["min_clearance_m"] = min(self.robot_clearance,
+                                         self.ball_clearance if dribbling else math.inf)
+            out["safety_margin_m"] = self.info.robots[0].avoidance.safety_margin_m
         if self.info.task == "stabilize":
             out |= self._stabilize()
         elif self.info.task == "track":
@@ -151,6 +175,8 @@ class RunMetrics:
             out |= self._intercept()
         elif self.info.task == "dribble":
             out |= self._dribble()
+        elif self.info.task == "avoid":
+            out |= self._avoid()
         return _round(out)
 
     def _stabilize(self) -> dict[str, Any]:
@@ -257,6 +283,21 @@ class RunMetrics:
             "path_length_m": path_length(pose[:, :2]),
             "ball_path_length_m": path_length(ball[:, :2]),
         }
+
+
+    def _avoid(self) -> dict[str, Any]:
+        """Arrival within the band of the goal position, and the path it took."""
+        entry = self.info.robots[0]
+        if not self.times or entry.goal is None:
+            return {}
+        t, pose = np.array(self.times), np.array(self.poses)
+        inside = np.flatnonzero(np.linalg.norm(pose[:, :2] - np.array(entry.goal.xy), axis=1)
+                                <= entry.avoidance.arrive_band_m)
+        time_s = float(t[inside[0]]) if inside.size else None
+        end = inside[0] + 1 if inside.size else len(t)
+        return {"success": time_s is not None, "time_s": time_s,
+                "path_length_m": path_length(pose[:end, :2]),
+                "straight_line_m": float(np.linalg.norm(pose[0, :2] - np.array(entry.goal.xy)))}
 
 
 def longest_run(t: np.ndarray, condition: np.ndarray) -> float:

@@ -20,6 +20,7 @@ from mermaid_lite.config import (
     ConfigError,
     FieldConfig,
     NoiseConfig,
+    NonNegative,
     Positive,
     RobotConfig,
     TimingConfig,
@@ -33,7 +34,7 @@ Vec3 = tuple[float, float, float]
 TeamName = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
 RobotId = Annotated[int, msgspec.Meta(ge=1, le=99)]
 Clock = Literal["lockstep", "realtime"]
-Task = Literal["stabilize", "track", "intercept", "dribble"]
+Task = Literal["stabilize", "track", "intercept", "dribble", "avoid"]
 
 
 class _Section(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -125,6 +126,14 @@ class DribbleTaskParams(_Section, kw_only=True):
     lost_after_s: Positive = 0.5  # out of possession longer than this: the ball is lost
 
 
+class AvoidanceSpec(_Section, kw_only=True):
+    """Reactive obstacle avoidance (chapter 5) wrapped around the task's primitive."""
+
+    method: Literal["thesis", "potential", "none"] = "thesis"  # chapter 5 | potential fields
+    safety_margin_m: NonNegative = 0.10  # kept between the robot's surface and obstacles'
+    arrive_band_m: Positive = 0.10  # task avoid: the robot centre within this of the goal
+
+
 class ConfigFiles(_Section, kw_only=True):
     """Configuration files, relative to the scenario file; default: the shipped configs/."""
 
@@ -150,6 +159,7 @@ class Scenario(_Section, kw_only=True):
     track: TrackParams = TrackParams()
     intercept: InterceptParams = InterceptParams()
     dribble: DribbleTaskParams = DribbleTaskParams()
+    avoidance: AvoidanceSpec = AvoidanceSpec()
     configs: ConfigFiles = ConfigFiles()
 
     def __post_init__(self) -> None:
@@ -157,8 +167,8 @@ class Scenario(_Section, kw_only=True):
             raise ValueError("task 'stabilize' needs a [goal] with a pose")
         if self.task in ("intercept", "dribble") and self.ball is None:
             raise ValueError(f"task '{self.task}' needs a [ball] (position, velocity)")
-        if self.task == "dribble" and self.goal is None:
-            raise ValueError("task 'dribble' needs a [goal] position for the ball")
+        if self.task in ("dribble", "avoid") and self.goal is None:
+            raise ValueError(f"task '{self.task}' needs a [goal] position")
         if self.task == "track" and self.target is None:
             raise ValueError("task 'track' needs a [target] (position, velocity, acceleration)")
         for value in (*self.robot.pose, *self.robot.velocity):

@@ -12,10 +12,24 @@ impulse (KICK_SIGMA_M_S) inserted before each of them in turn, and the onset tha
 best is kept: the new velocity is then estimated from every detection since the kick. A newly
 seen ball starts at rest and is found moving the same way.
 
+Held ball (a robot given): a ball seen in the robot's flipper channel close to its front face
+(`Contact.of`) meets a unilateral constraint: its centre cannot come closer to the robot, along
+the robot's x axis n, than R_f (the face pushes it; it cannot pull). Without it the model above
+is wrong for a pushed ball (f != 0 along n): a ball pushed at a few mm/s was held at rest, its
+estimate left ~2 cm behind the ball by the camera's small gain, and a robot keeping the ball
+at R_f backed away from it. So (`_predict_held`): the ball rolls freely as above; if that puts it
+behind the face (gap < 0: the face caught it during dt), it is placed on the face, and its
+velocity along n is at least that of the face, v_c . n (v_c: the chassis point at the ball's
+centre, from the robot's pose and velocity, noise CONTACT_SIGMA_M_S; the face's position noise
+FACE_SIGMA_M). A ball faster than the face rolls ahead on its friction. Across n the ball keeps
+its own model: the flippers are a guard, not a grip (section 4.3.3).
+
 Inputs, per camera frame (40 ms): zero or one detection in the ROBOT frame (m), noise
 sigma = sigma0 + per_m * distance (NoiseConfig.camera); the robot's pose (x, y, theta) and its
 standard deviations at the frame's stamp, which map the detection to the world frame and add to
-its covariance (`to_world`); the frame's time t (s).
+its covariance (`to_world`); the frame's time t (s); optionally the robot's velocity (vx, vy
+in m/s world, omega in rad/s), which with the robot's geometry (RobotConfig: R_f, flipper gap)
+enables the held-ball model.
 
 Output: BallState at any requested t (predicted between frames): position, velocity,
 acceleration (the expected friction deceleration), position sigma and the age of the last
@@ -33,7 +47,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from mermaid_lite.config import BallConfig, NoiseConfig
+from mermaid_lite.config import BallConfig, NoiseConfig, RobotConfig
 from mermaid_lite.estimation import innovation, kalman_update
 from primitives.kinematics import B
 
@@ -45,6 +59,12 @@ KICK_GATE = 13.8  # chi-square, 2 dof, 99.9 %: beyond it the ball was kicked or 
 KICK_SIGMA_M_S = 3.0  # velocity change a kick or bounce may bring
 KICK_WINDOW = 4  # detections searched for the kick's onset
 LOST_AFTER_S = 1.0  # without detections for longer, the ball is reported lost (None)
+# Held ball: detected within R_f + HOLD_MARGIN_SIGMAS detection sigmas of the robot centre,
+# between the flippers. 3 sigma (3.9 cm at R_f) keeps a held ball classified as held in all
+# but ~0.1 % of the frames; a free ball that close touches the robot within a frame or two.
+HOLD_MARGIN_SIGMAS = 3.0
+CONTACT_SIGMA_M_S = 0.02  # m/s: odometry's velocity error (~7 mm/s) plus the contact's play
+FACE_SIGMA_M = 0.003  # m: where the ball's centre sits against the face (compliance, geometry)
 
 H_POSITION = np.eye(2, 4)  # the camera observes the position of [p, v]
 
@@ -106,6 +126,37 @@ def roll(x: Array, dt: float, deceleration: float) -> tuple[Array, Array]:
 
 
 @dataclass(frozen=True)
+class Contact:
+    """The robot's front face next to the ball at a frame's time (world frame).
+
+    position: the robot's centre (m); normal n: its x axis (unit vector), the face's normal;
+    reach: R_f (m), where the ball's centre is when it touches the face; v_c: the velocity (m/s)
+    of the chassis point at the ball's centre, v_r + omega J2 (p_b - p_r).
+    """
+
+    position: Array
+    normal: Array
+    reach: float
+    v_c: Array
+
+    @staticmethod
+    def of(detection_robot: Array, robot_pose: Array, robot_velocity: Array,
+           robot: RobotConfig, sigma_m: float) -> Contact | None:
+        """The face, if the detection lies in the flipper channel within reach of it."""
+        d = detection_robot
+        R_f = robot.ball_holding_distance_m
+        if not (d[0] > 0.0 and abs(d[1]) <= 0.5 * robot.flipper_gap_m
+                and math.hypot(d[0], d[1]) <= R_f + HOLD_MARGIN_SIGMAS * sigma_m):
+            return None
+        Bt = B(robot_pose[2])
+        offset = Bt @ d  # robot centre to ball, world frame
+        omega = float(robot_velocity[2])
+        v_c = np.asarray(robot_velocity[:2], dtype=np.float64) + omega * np.array(
+            [-offset[1], offset[0]])
+        return Contact(robot_pose[0:2].copy(), Bt[:, 0].copy(), R_f, v_c)
+
+
+@dataclass(frozen=True)
 class _Frame:
     """A detection kept for the kick-onset search, with the state before it."""
 
@@ -116,12 +167,15 @@ class _Frame:
     prior_x: Array
     prior_P: Array
     log_likelihood: float = 0.0  # of z given the track before it
+    contact: Contact | None = None  # the ball was held at this frame
 
 
 class BallEstimator:
     """EKF on [x, y, v_x, v_y] (world frame): rolling friction of 4.1, kick-onset search."""
 
-    def __init__(self, ball: BallConfig, noise: NoiseConfig) -> None:
+    def __init__(self, ball: BallConfig, noise: NoiseConfig,
+                 robot: RobotConfig | None = None) -> None:
+        self._robot = robot  # its geometry enables the held-ball model
         self._deceleration = ball.rolling_resistance * GRAVITY_M_S2  # C_rr g of (4.2)
         self._sigma0 = noise.camera.ball_sigma0_m
         self._sigma_per_m = noise.camera.ball_sigma_per_m
@@ -132,14 +186,21 @@ class BallEstimator:
         self.kicks = 0  # detections explained as kicks or bounces (a diagnostic)
 
     def update(self, detection_robot_frame: Array | None, robot_pose: Array,
-               robot_pose_sigma: Array, t: float) -> None:
-        """Fold in one camera frame (detection None: the ball was not seen)."""
+               robot_pose_sigma: Array, t: float, robot_velocity: Array | None = None) -> None:
+        """Fold in one camera frame (detection None: the ball was not seen).
+
+        `robot_velocity` (vx, vy world, omega) with the robot's geometry enables the held-ball
+        model for a detection against the front face.
+        """
         if detection_robot_frame is None or t <= self._t:
             return  # nothing seen, or a frame older than the state
         d = np.asarray(detection_robot_frame, dtype=np.float64)
+        pose = np.asarray(robot_pose, dtype=np.float64)
         sigma_m = self._sigma0 + self._sigma_per_m * math.hypot(d[0], d[1])
-        z, R = to_world(d, np.asarray(robot_pose, dtype=np.float64),
-                        np.asarray(robot_pose_sigma, dtype=np.float64), sigma_m)
+        z, R = to_world(d, pose, np.asarray(robot_pose_sigma, dtype=np.float64), sigma_m)
+        contact = (None if self._robot is None or robot_velocity is None
+                   else Contact.of(d, pose, np.asarray(robot_velocity, dtype=np.float64),
+                                   self._robot, sigma_m))
         if t - self._t > LOST_AFTER_S:
             # A new ball: at rest until the kick search finds it moving.
             self._x = np.concatenate([z, np.zeros(2)])
@@ -148,8 +209,9 @@ class BallEstimator:
             self._t = t
             self._frames = []
             return
-        latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P)
-        x, P = self._predict(self._x, self._P, t - self._t, kicked=False)
+        latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P,
+                        contact=contact)
+        x, P = self._predict(self._x, self._P, t - self._t, kicked=False, contact=contact)
         if innovation(x, P, H_POSITION, z, R).nis > KICK_GATE:
             self._search_kick(latest)
         else:
@@ -171,10 +233,14 @@ class BallEstimator:
                          acceleration=acceleration,
                          sigma=math.sqrt(0.5 * np.trace(P[0:2, 0:2])), age_s=max(age, 0.0))
 
-    def _predict(self, x: Array, P: Array, dt: float, kicked: bool) -> tuple[Array, Array]:
-        """Roll x forward dt; `kicked`: an unknown velocity change at the start of dt."""
+    def _predict(self, x: Array, P: Array, dt: float, kicked: bool,
+                 contact: Contact | None = None) -> tuple[Array, Array]:
+        """Roll x forward dt; `kicked`: an unknown velocity change at the start of dt;
+        `contact`: the ball is held at the end of dt (`_predict_held`)."""
         x_next, F = roll(x, dt, self._deceleration)
         Q = constant_velocity(dt, BALL_ACCEL_SIGMA)[1]
+        if contact is not None:
+            x_next, F, Q = _predict_held(x, x_next, F, Q, dt, contact)
         if kicked:
             G = np.vstack([dt * np.eye(2), np.eye(2)])  # a velocity impulse, carried over dt
             Q = Q + KICK_SIGMA_M_S**2 * G @ G.T
@@ -200,7 +266,8 @@ class BallEstimator:
         t, x, P = frames[0].prior_t, frames[0].prior_x, frames[0].prior_P
         out = []
         for f in frames:
-            x_pred, P_pred = self._predict(x, P, f.t - t, kicked=kicked and not out)
+            x_pred, P_pred = self._predict(x, P, f.t - t, kicked=kicked and not out,
+                                           contact=f.contact)
             update = kalman_update(x_pred, P_pred, H_POSITION, f.z, f.R)
             out.append(replace(f, prior_t=t, prior_x=x, prior_P=P,
                                log_likelihood=update.log_likelihood))
@@ -210,3 +277,34 @@ class BallEstimator:
     def _remember(self, frames: list[_Frame], t: float) -> None:
         self._frames = frames[-KICK_WINDOW:]
         self._t = t
+
+
+def _predict_held(x: Array, rolled: Array, F: Array, Q: Array, dt: float, contact: Contact
+                  ) -> tuple[Array, Array, Array]:
+    """The free roll (`roll`: state, Jacobian, process noise) with the front face's constraint.
+
+    gap = (p - p_r) . n - R_f of the rolled ball. gap >= 0: the face did not reach it. gap < 0:
+    the face caught it: its position along n is the face's (it no longer depends on the prior;
+    noise FACE_SIGMA_M) and, unless it was faster, so is its velocity along n (v_c . n, noise
+    CONTACT_SIGMA_M_S); M = n n^T projects on what the face sets.
+    """
+    n = contact.normal
+    gap = float((rolled[0:2] - contact.position) @ n) - contact.reach
+    if gap >= 0.0:
+        return rolled, F, Q
+    M = np.outer(n, n)
+    free = np.eye(2) - M
+    pushed = float((contact.v_c - rolled[2:4]) @ n) >= 0.0
+    x_new = rolled.copy()
+    x_new[0:2] -= gap * n
+    if pushed:
+        x_new[2:4] = free @ rolled[2:4] + M @ contact.v_c
+    keep = np.kron(np.eye(2), free)  # the rows the face leaves to the free roll
+    if not pushed:
+        keep[2:4, 2:4] = np.eye(2)
+    F_held = keep @ F
+    Q_held = keep @ Q @ keep.T
+    Q_held[0:2, 0:2] += FACE_SIGMA_M**2 * M
+    if pushed:
+        Q_held[2:4, 2:4] += CONTACT_SIGMA_M_S**2 * M
+    return x_new, F_held, Q_held

@@ -19,7 +19,7 @@ class PerceptionNode(RobotNode):
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self.ball = BallEstimator(self.info.ball, self.info.noise)
+        self.ball = BallEstimator(self.info.ball, self.info.noise, self.robot)
         self.obstacles = ObstacleTracker(self.info.noise)
         self._frames: list[Camera] = []
         self._pose: Pose | None = None
@@ -39,9 +39,10 @@ class PerceptionNode(RobotNode):
         if pose is None:
             return []
         robot_pose, robot_sigma = np.array(pose.pose), np.array(pose.sigma)
+        robot_velocity = np.array(pose.velocity)
         for frame in self._frames:
             detection = np.array(frame.ball[0]) if frame.ball else None
-            self.ball.update(detection, robot_pose, robot_sigma, frame.t)
+            self.ball.update(detection, robot_pose, robot_sigma, frame.t, robot_velocity)
             self.obstacles.update([(np.array(o.position), o.radius) for o in frame.obstacles],
                                   robot_pose, robot_sigma, frame.t)
         self._frames.clear()

@@ -207,8 +207,8 @@ class AvoidanceParams:
 
     @classmethod
     def for_robot(cls, robot: RobotConfig, **overrides: float) -> AvoidanceParams:
-        """The robot alone: body radius = its footprint (circumradius of the chassis)."""
-        overrides.setdefault("body_radius_m", robot.footprint_radius_m)
+        """The robot alone: body radius = its chassis with the flippers (`body_radius_m`)."""
+        overrides.setdefault("body_radius_m", robot.body_radius_m)
         return cls(**overrides)
 
     @classmethod

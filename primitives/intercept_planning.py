@@ -59,6 +59,7 @@ DEFAULT_TIME_GRID: Array = np.concatenate([
 ])
 _REFINE = 24  # points between the last infeasible and the first feasible grid time
 _CLOSING_AWAY_M_S = 0.3  # the closing law may start with the robot moving this fast away (m/s)
+_CURVE_BAND = 0.08  # m/s: slower than the closing curve by more, the closing law speeds up at a_1
 _TINY = 1e-12
 
 
@@ -278,10 +279,17 @@ class PlanningParams:
       of R_f) the robot may come closer: the ball then meets the front face.
     closing_lateral_tol_m, closing_lateral_speed_m_s, closing_speed_tol_m_s,
       closing_heading_tol_rad: how close to the ball's path (and facing the ball) the robot
-      must be for the closing law to take over; three times these hand back to planning.
+      must be for the closing law to take over; three times these, for closing_exit_ticks
+      ticks in a row (noise alone should not), or six times at once, hand back to planning.
     closing_speed_gain_rad_s, closing_lateral_pole_rad_s: the closing law's speed loop gain and
       the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
     contact_tol_m: the closing law hands over to the hold once u ≤ R_f + this.
+    hold_extra_decel_m_s2, hold_gentle_s: the hold first brakes at C_rr g + this for
+      hold_gentle_s (the ball, pressed on the front face, is not yet caught when the estimate
+      says so: harder braking would meet it faster), then at K.
+    direction_time_constant_s: d is low-pass filtered with this time constant (its noise is
+      σ_v / |ṗ_b| rad and moves the path frame); a change beyond direction_jump_rad two ticks
+      in a row (a bounce) is taken at once.
     release_m: in the hold, a ball estimated farther than R_f + this is lost: plan again.
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
@@ -313,6 +321,11 @@ class PlanningParams:
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
     turn_coupling_m_s2: float = 1.0
+    closing_exit_ticks: int = 3
+    hold_extra_decel_m_s2: float = 0.1
+    hold_gentle_s: float = 0.5
+    direction_time_constant_s: float = 0.15
+    direction_jump_rad: float = 0.35
 
     def __post_init__(self) -> None:
         for name in ("accel_margin", "speed_margin"):
@@ -325,7 +338,13 @@ class PlanningParams:
                     "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
                     "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
-                    "direction_speed_m_s", "turn_coupling_m_s2")
+                    "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
+                    "direction_jump_rad")
+        for name in ("hold_gentle_s", "direction_time_constant_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        if self.closing_exit_ticks < 1:
+            raise ValueError("closing_exit_ticks must be >= 1")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -504,13 +523,17 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
                          prm: PlanningParams) -> tuple[float, float]:
     """(ü, ẅ) (m/s², relative to the ball, along and across its path): the closing law.
 
-    Along the path the relative speed follows u̇_d = -v(u) (`closing_speed`) with its
-    feed-forward ü_d = a_c (-u̇)/v(u) and a speed loop of gain k: ü = ü_d + k (u̇_d - u̇), the
-    speeding-up towards the ball limited to a_1 (`closing_time`'s model); it meets the ball at
-    v_c. Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
+    Along the path: slower than the curve by more than _CURVE_BAND, the closing speeds up at
+    a_1 (`closing_time`'s model); near it, the relative speed follows u̇_d = -v(u)
+    (`closing_speed`) with its feed-forward ü_d = a_c (-u̇)/v(u) and a speed loop of gain k:
+    ü = ü_d + k (u̇_d - u̇), no faster than a_1 towards the ball; it meets the ball at v_c.
+    Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
     """
     v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2))
-    ff = prm.closing_decel_m_s2 * max(-du, 0.0) / v if u > r_f else 0.0
-    ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
+    if -du < v - _CURVE_BAND:
+        ddu = -prm.closing_accel_m_s2
+    else:
+        ff = prm.closing_decel_m_s2 * max(-du, 0.0) / v if u > r_f else 0.0
+        ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
     lam = prm.closing_lateral_pole_rad_s
     return ddu, -2.0 * lam * dw - lam * lam * w

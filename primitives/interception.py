@@ -853,6 +853,11 @@ class Interceptor:
         self._a_world_prev = np.zeros(2)
         self._direction: Vector | None = None  # mode "planned": the approach direction d
         self._direction_moving = False  # d is the direction of the ball's motion
+        self._jumps = 0  # ticks in a row the ball's direction has jumped from d
+        self._off_curve = 0  # ticks in a row CLOSING's state has been off the closing curve
+        self._t = 0.0  # time since initialise (s), from the measured periods
+        self._hold_since = 0.0  # when the hold (BRAKING) began (s)
+        self._T = 0.04  # the last measured period (s)
         self._target: str | None = None  # mode "planned": the target planned for last
 
     @property
@@ -1002,6 +1007,7 @@ class Interceptor:
         """
         prm, pl, lim = self.params, self.params.planning, self.limits
         r_f, v_c = prm.holding_distance_m, prm.contact_speed_m_s
+        self._T = T
         r = robot.p - ball.p
         gap = float(np.hypot(*r))
         d = self._approach_direction(robot, ball, gap)
@@ -1014,6 +1020,7 @@ class Interceptor:
         mode = self._mode
         if mode in (M.BRAKING, M.DONE) and gap > r_f + pl.release_m:
             mode = M.PLANNED
+            self._direction, self._direction_moving = None, False
         elif mode is M.BRAKING and float(np.hypot(*robot.v)) <= prm.stop_speed_m_s:
             mode = M.DONE
 
@@ -1025,19 +1032,28 @@ class Interceptor:
         heading_error = wrap_angle(robot.theta - bearing)
         if mode is M.CLOSING:
             if u <= r_f + pl.contact_tol_m:
-                mode = M.BRAKING
+                mode, self._hold_since = M.BRAKING, self._t
             elif not on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl, 3.0):
-                mode = M.PLANNED
+                self._off_curve += 1
+                if (self._off_curve >= pl.closing_exit_ticks
+                        or not on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl, 6.0)):
+                    mode = M.PLANNED
+            else:
+                self._off_curve = 0
         if mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl):
-            mode = M.CLOSING
+            mode, self._off_curve = M.CLOSING, 0
         self._mode = mode
+        self._t += T
         diag = dict(p_i=p_i, v_i=ball.v, theta_los=los.theta_los, range_m=los.range_m,
                     los_rate=los.los_rate, bearing=bearing)
 
         if mode in (M.BRAKING, M.DONE):
+            c = prm.ball.deceleration_m_s2
             K = prm.braking_decel
+            if self._t - T - self._hold_since < pl.hold_gentle_s:
+                K = min(K, c + pl.hold_extra_decel_m_s2)
             if robot.v @ r < 0.0:  # moving towards the ball: pushing it
-                K = min(K, 0.8 * prm.ball.deceleration_m_s2)
+                K = min(K, 0.8 * c)
             a = braking_acceleration(robot, alpha, K, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if mode is M.CLOSING:
@@ -1068,12 +1084,21 @@ class Interceptor:
             **diag, t_meet=plan.t_meet, target=plan.target))
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
-        """d: v̂_b while the ball is faster than direction_speed_m_s, then kept; a ball never
-        seen that fast is approached from the robot's side (kept within 1 m of it)."""
+        """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then
+        kept; a ball never seen that fast is approached from the robot's side (kept within 1 m
+        of it)."""
         pl = self.params.planning
         speed = float(np.hypot(*ball.v))
         if speed >= pl.direction_speed_m_s:
             d = ball.v / speed
+            if self._direction is not None and self._direction_moving:
+                jump = abs(math.atan2(float(np.cross(self._direction, d)),
+                                      float(self._direction @ d)))
+                self._jumps = self._jumps + 1 if jump > pl.direction_jump_rad else 0
+                if self._jumps < 2:  # not a bounce: filter
+                    k = 1.0 - math.exp(-self._T / max(pl.direction_time_constant_s, _TINY))
+                    d = self._direction + k * (d - self._direction)
+                    d = d / float(np.hypot(*d))
             self._direction_moving = True
         elif self._direction is not None and (self._direction_moving or gap <= 1.0):
             d = self._direction

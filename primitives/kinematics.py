@@ -113,3 +113,13 @@ def velocity_for_displacement(dp_world: Vector, theta: float, omega: float, T: f
     return np.asarray(
         P(theta, omega, T).T @ dp_world / (sinc_half(omega * T) * T), dtype=np.float64
     )
+
+
+def world_acceleration(a_robot: Vector, theta: float, omega: float, v_robot: Vector) -> Vector:
+    """p̈ = B(θ) a + Ḃ(θ, ω) v (3.15): the world acceleration of a robot-frame command a."""
+    return np.asarray(B(theta) @ a_robot + B_dot(theta, omega) @ v_robot, dtype=np.float64)
+
+
+def robot_acceleration(a_world: Vector, theta: float, omega: float, v_robot: Vector) -> Vector:
+    """a = B⁻¹(θ)(p̈ - Ḃ(θ, ω) v) (3.15): the robot-frame command giving world acceleration p̈."""
+    return np.asarray(B(theta).T @ (a_world - B_dot(theta, omega) @ v_robot), dtype=np.float64)

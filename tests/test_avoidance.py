@@ -337,9 +337,10 @@ def test_no_obstacle_in_the_way_leaves_the_command_alone() -> None:
     assert not res.active and res.command_world == pytest.approx(a_d)
 
 
-@given(y=st.floats(-0.5, 0.5), x=st.floats(-4.0, -1.2))
+@given(y=st.floats(-0.5, 0.5).filter(lambda y: abs(y) > 1e-9), x=st.floats(-4.0, -1.2))
 def test_single_obstacle_minimal_detour(y: float, x: float) -> None:
-    """Velocity form: the command is turned by exactly the minimal detour (5.5), speed kept."""
+    """Velocity form: the command is turned by exactly the minimal detour (5.5), speed kept.
+    (An obstacle exactly on the path leaves both sides equal: no side is the minimal one.)"""
     p, v_d = np.array([x, 0.0]), np.array([1.5, 0.0])
     obs = [Obstacle((0.0, y))]
     res = avoid_velocity(p, v_d, obs, PARAMS, goal=np.array([1.5, 0.0]))
@@ -517,7 +518,7 @@ def test_goal_inside_a_cluster_is_unreachable_and_the_robot_stops_short(
 
 def test_reachable_goal_between_separate_obstacles_is_not_flagged() -> None:
     """The same ring with one obstacle removed has a way in: reachable, and reached."""
-    ring = _ring(6, 1.0)[1:]
+    ring = _ring(6, 1.3)[1:]
     run = closed_loop((-3.5, 0.3), ORIGIN, ring, stabilize_velocity(), t_max=20.0)
     assert not any(run.unreachable)
     assert run.arrived and run.min_clearance >= PARAMS.safety_margin_m - 1e-9

@@ -170,3 +170,16 @@ def test_bad_periods_are_refused(T: float) -> None:
         check_period(T)
     with pytest.raises(ValueError):
         velocity_for_displacement(np.ones(2), 0.0, 0.0, T)
+
+
+@given(st.floats(-np.pi, np.pi), st.floats(-10, 10),
+       st.tuples(st.floats(-3, 3), st.floats(-3, 3)), st.tuples(st.floats(-3, 3), st.floats(-3, 3)))
+def test_world_and_robot_accelerations_are_inverse_and_match_differentiation(theta, omega, a, v):
+    from primitives.kinematics import robot_acceleration, world_acceleration
+
+    a, v = np.array(a), np.array(v)
+    a_w = world_acceleration(a, theta, omega, v)
+    assert np.allclose(robot_acceleration(a_w, theta, omega, v), a, atol=1e-9)
+    h = 1e-5  # d/dt of B(theta(t)) v(t), theta' = omega, v' = a, by central differences
+    numeric = (B(theta + omega * h) @ (v + a * h) - B(theta - omega * h) @ (v - a * h)) / (2 * h)
+    assert np.allclose(a_w, numeric, atol=1e-5)

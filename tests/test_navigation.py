@@ -5,7 +5,7 @@ import pytest
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import ObstacleEstimate, RosterEntry
-from mermaid_lite.navigation.actions import GoToPosture, Hold, Status, TrackObject
+from mermaid_lite.navigation.actions import AvoidObstacles, GoToPosture, Hold, Status, TrackObject
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
@@ -74,7 +74,7 @@ def test_the_measured_period_is_handed_to_the_action():
 @pytest.mark.parametrize("law", ["discrete", "continuous"])
 @pytest.mark.parametrize("start", [(-2.0, 1.5, 3.14159), (1.0, -1.0, -2.0), (0.3, 0.2, 0.0)])
 def test_go_to_posture_reaches_and_holds_the_goal_on_the_kinematic_model(law, start):
-    action = GoToPosture(np.zeros(3), StabilizeParams(law=law), RobotConfig())
+    action = GoToPosture(Goal(pose=(0.0, 0.0, 0.0)), StabilizeParams(law=law), RobotConfig())
     runtime = Runtime(SingleAction("stabilize", action), 0.04)
     pose, t, period = np.array(start), 0.0, 0.04
     for _ in range(400):
@@ -95,10 +95,11 @@ def test_roster_entries_pick_their_behaviour():
     stabilize = behaviour_for(RosterEntry(team="blue", id=1, task="stabilize",
                                           goal=Goal(pose=(0, 0, 0))), robot,
                               BallConfig())
-    assert stabilize.name == "stabilize" and isinstance(stabilize.update(b), GoToPosture)
+    assert stabilize.name == "stabilize" and isinstance(stabilize.update(b), AvoidObstacles)
+    assert isinstance(stabilize.update(b).inner, GoToPosture)
     track = behaviour_for(RosterEntry(team="blue", id=1, task="track", target_start=(1, -1)), robot,
                           BallConfig())
-    assert track.name == "track" and isinstance(track.update(b), TrackObject)
+    assert track.name == "track" and isinstance(track.update(b).inner, TrackObject)
     assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot, BallConfig()).name == "idle"
 
 

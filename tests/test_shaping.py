@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from mermaid_lite.metrics import heading_error, overshoot, settling_time
 from mermaid_lite.navigation.actions import GoToPosture
-from mermaid_lite.scenario import StabilizeParams
+from mermaid_lite.scenario import Goal, StabilizeParams
 from plant import ROBOT, drive
 from primitives.shaping import braking_speed, motion_budget, shape_velocity
 
@@ -39,7 +39,7 @@ def test_shaped_commands_respect_every_bound_and_keep_directions(vx, vy, omega, 
     assert abs(w) <= braking_speed(abs(angle), BUDGET.angular_rad_s2, 0.04) + 1e-9
     assert speed * abs(w) <= BUDGET.coupling_m_s2 + 1e-9
     assert speed <= math.hypot(vx, vy) + 1e-12 and abs(w) <= abs(omega)
-    if speed > 0:
+    if speed > 1e-9:
         assert np.allclose(v / speed, np.array([vx, vy]) / math.hypot(vx, vy))
     assert w == 0.0 or math.copysign(1, w) == math.copysign(1, omega)
 
@@ -50,7 +50,8 @@ def test_small_commands_near_the_goal_are_untouched():
 
 
 def _table1(profile: str, law: str) -> tuple[dict, dict]:
-    action = GoToPosture(np.zeros(3), StabilizeParams(law=law, profile=profile), ROBOT)
+    action = GoToPosture(Goal(pose=(0.0, 0.0, 0.0)), StabilizeParams(law=law, profile=profile),
+                         ROBOT)
     times, poses = drive(action, (-2.0, 1.5, 3.14159), 10.0)
     error = poses.copy()
     error[:, 2] = heading_error(error[:, 2])

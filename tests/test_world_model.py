@@ -129,7 +129,7 @@ def test_flippers_leave_exactly_the_gap_in_front_of_the_front_face() -> None:
         assert "flipper" in name
     # They reach flipper_length_m beyond the front face.
     tip = ROBOT.chassis_apothem_m + ROBOT.flipper_length_m
-    y = ROBOT.flipper_gap_m / 2.0 + model.FLIPPER_THICKNESS_M / 2.0
+    y = ROBOT.flipper_gap_m / 2.0 + ROBOT.flipper_thickness_m / 2.0
     dist, name = ray(m, d, [1.0, y, z], [-1.0, 0.0, 0.0])
     assert 1.0 - dist == pytest.approx(tip) and "flipper" in name
     # Between them, the ball meets the front face (the kicker plate is flush with it).

@@ -157,7 +157,7 @@ def test_world_camera_sees_ball_robots_and_obstacles_in_the_robot_frame() -> Non
     frame = world.camera("blue", 1)  # facing world +y: robot x = world y, robot y = -world x
     assert frame.ball[0] == pytest.approx((1.5, 0.0), abs=1e-3)
     seen = sorted((tuple(round(c, 2) for c in o.position), o.radius) for o in frame.obstacles)
-    footprint = RobotConfig().footprint_radius_m
+    footprint = RobotConfig().body_radius_m
     assert seen == [((0.0, -2.0), pytest.approx(footprint)), ((0.0, 3.0), 0.4)]  # 6 m: unseen
     assert (frame.tick, frame.t) == (0, 0.0)
 

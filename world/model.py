@@ -98,7 +98,6 @@ BASE_PLATE_MASS_FRACTION = 0.8  # of the chassis' own mass: batteries and motors
 # (the flippers and kicker sit at the front): the robot then spins without a centripetal load.
 BALLAST_MASS_KG = 1.0
 BALLAST_SIZE_M = 0.04  # edge of the ballast cube
-FLIPPER_THICKNESS_M = 0.02
 FLIPPER_ROOT_OVERLAP_M = 0.03  # flippers start this far inside the front face
 FLIPPER_BOTTOM_M = 0.03  # height of the flippers' lower edge above the floor
 FLIPPER_TOP_M = 0.18
@@ -264,10 +263,10 @@ def flipper_box(config: RobotConfig, sign: float) -> tuple[Point3, Point3]:
     x_end = config.chassis_apothem_m + config.flipper_length_m
     centre = (
         (x_start + x_end) / 2.0,
-        sign * (config.flipper_gap_m / 2.0 + FLIPPER_THICKNESS_M / 2.0),
+        sign * (config.flipper_gap_m / 2.0 + config.flipper_thickness_m / 2.0),
         (FLIPPER_BOTTOM_M + FLIPPER_TOP_M) / 2.0,
     )
-    half = ((x_end - x_start) / 2.0, FLIPPER_THICKNESS_M / 2.0,
+    half = ((x_end - x_start) / 2.0, config.flipper_thickness_m / 2.0,
             (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0)
     return centre, half
 

@@ -32,7 +32,7 @@ def run_info(setup: Setup, run_id: str, clock: str, seed: int) -> RunInfo:
         goal=scenario.goal,
         target_start=scenario.target.position if scenario.target else None,
         stabilize=scenario.stabilize, track=scenario.track, intercept=scenario.intercept,
-        dribble=scenario.dribble,
+        dribble=scenario.dribble, avoidance=scenario.avoidance,
     )
     return RunInfo(
         run_id=run_id, scenario=scenario.name, task=scenario.task, clock=clock, seed=seed,

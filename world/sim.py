@@ -281,7 +281,7 @@ class World:
         others = [r for r in self._robots if r is not robot]
         points = [self._pose(r)[:2] for r in others] + [self._obstacle_position(k)
                                                        for k in range(len(self._obstacles))]
-        radii = [r.entry.config.footprint_radius_m for r in others] + [
+        radii = [r.entry.config.body_radius_m for r in others] + [
             o.radius for o in self._obstacles]
         seen = sensors.camera(
             self._pose(robot), self._ball_position(), np.array(points).reshape(-1, 2),

@@ -9,22 +9,26 @@ over. The arithmetic lives in `primitives/`; actions only wire references to it.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import enum
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
-from mermaid_lite.scenario import InterceptParams, StabilizeParams, TrackParams
+from mermaid_lite.scenario import Goal, InterceptParams, StabilizeParams, TrackParams
+from primitives import avoidance, potential_fields
+from primitives.avoidance import AvoidanceParams
+from primitives.potential_fields import PotentialFieldParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
                                      Interceptor, RobotState, ball_acceleration, predict_ball)
 from primitives.dribbling import BallState as DribbleBallState
 from primitives.dribbling import Dribbler
 from primitives.dribbling import RobotState as DribbleRobot
-from primitives.kinematics import B, wrap_angle
+from primitives.kinematics import B, robot_acceleration, world_acceleration, wrap_angle
 from primitives.limits import WheelLimits
 from primitives.orientation import (OrientationReference, TorqueOrientationParams,
                                     TorqueOrientationState, VelocityOrientationParams,
@@ -87,7 +91,8 @@ class Hold(PrimitiveAction):
 
 
 class GoToPosture(PrimitiveAction):
-    """Reach a posture and keep it: point stabilization (3.2)/(3.12) + orientation (3.37).
+    """Reach a posture (or a position, heading free) and keep it: point stabilization
+    (3.2)/(3.12) + orientation velocity control (3.37), shaped to the wheel limits if asked.
 
     Succeeds once position and orientation have stayed within tolerance for `hold_s`.
     """
@@ -96,7 +101,7 @@ class GoToPosture(PrimitiveAction):
 
     def __init__(
         self,
-        goal: np.ndarray,
+        goal: Goal,
         params: StabilizeParams,
         robot: RobotConfig,
         *,
@@ -104,12 +109,12 @@ class GoToPosture(PrimitiveAction):
         angle_tolerance_rad: float = 0.05,
         hold_s: float = 0.5,
     ) -> None:
-        self.goal = np.asarray(goal, dtype=float)
+        self.target = np.asarray(goal.xy, dtype=float)
+        self.heading = None if goal.pose is None else float(goal.pose[2])
         self.params = params
         pole = params.position_pole_rad_s
         self.position_params = StabilizationParams((pole, pole))
         self.orientation_params = VelocityOrientationParams(params.orientation_pole_z)
-        self.reference = OrientationReference(float(self.goal[2]))
         self.budget = motion_budget(robot.wheel_radius_m, robot.wheel_distance_m,
                                     robot.max_wheel_accel_rad_s2, params.budget_shares)
         self.position_tolerance_m = position_tolerance_m
@@ -117,30 +122,36 @@ class GoToPosture(PrimitiveAction):
         self.hold_s = hold_s
         self._held_since: float | None = None
 
+    def goal_position(self) -> np.ndarray:
+        return self.target
+
     def initialise(self, beliefs: Beliefs) -> None:
         self._held_since = None
 
+    def _heading_error(self, theta: float) -> float:
+        return 0.0 if self.heading is None else wrap_angle(self.heading - theta)
+
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
-        p, theta, p_g = beliefs.position, beliefs.theta, self.goal[:2]
-        omega = orientation_velocity(theta, self.reference, period_s, self.orientation_params)
+        p, theta, p_g = beliefs.position, beliefs.theta, self.target
+        omega = 0.0 if self.heading is None else orientation_velocity(
+            theta, OrientationReference(self.heading), period_s, self.orientation_params)
         if self.params.law == "discrete":
             v = discrete_stabilization(p, p_g, theta, omega, period_s, self.position_params)
         else:
             v = continuous_stabilization(p, p_g, theta, self.position_params)
         if self.params.profile == "shaped":
             v, omega = shape_velocity(v, omega, float(np.linalg.norm(p - p_g)),
-                                      wrap_angle(self.goal[2] - theta), self.budget, period_s)
+                                      self._heading_error(theta), self.budget, period_s)
         self._track_hold(beliefs)
         return ChassisCommand(
             "velocity", np.array([v[0], v[1], omega]), self.params.priority,
             primitive=f"stabilize_{self.params.law}+orientation_velocity+{self.params.profile}",
+            markers={"goal": (float(p_g[0]), float(p_g[1]))},
         )
 
     def _track_hold(self, beliefs: Beliefs) -> None:
-        inside = (
-            np.linalg.norm(beliefs.position - self.goal[:2]) <= self.position_tolerance_m
-            and abs(wrap_angle(beliefs.theta - self.goal[2])) <= self.angle_tolerance_rad
-        )
+        inside = (np.linalg.norm(beliefs.position - self.target) <= self.position_tolerance_m
+                  and abs(self._heading_error(beliefs.theta)) <= self.angle_tolerance_rad)
         if not inside:
             self._held_since = None
         elif self._held_since is None:
@@ -148,6 +159,64 @@ class GoToPosture(PrimitiveAction):
 
     def status(self) -> Status:
         return Status.RUNNING if self._held_since is None else Status.SUCCESS
+
+
+class AvoidObstacles(PrimitiveAction):
+    """Any primitive action with reactive obstacle avoidance (chapter 5) wrapped around it.
+
+    The inner action's command goes to the world frame, through the avoider (velocity form
+    (5.3)-(5.4) for velocity commands, torque form (5.20)-(5.21) for acceleration commands),
+    and back. `method` picks the thesis' avoider or the potential-fields baseline (5.1).
+    """
+
+    def __init__(self, inner: PrimitiveAction, robot: RobotConfig, method: str,
+                 safety_margin_m: float) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.avoider: Any
+        self.params: AvoidanceParams | PotentialFieldParams
+        if method == "potential":
+            self.avoider = potential_fields
+            self.params = PotentialFieldParams(body_radius_m=robot.body_radius_m,
+                                               safety_margin_m=safety_margin_m)
+        else:
+            self.avoider = avoidance
+            self.params = AvoidanceParams.for_robot(robot, safety_margin_m=safety_margin_m)
+        self.unreachable = False
+
+    def initialise(self, beliefs: Beliefs) -> None:
+        self.inner.initialise(beliefs)
+
+    def terminate(self) -> None:
+        self.inner.terminate()
+
+    def status(self) -> Status:
+        return Status.FAILURE if self.unreachable else self.inner.status()
+
+    def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
+        command = self.inner.step(beliefs, period_s)
+        if not beliefs.obstacles:
+            return command
+        theta, omega = beliefs.theta, float(beliefs.velocity[2])
+        v_world = beliefs.velocity[:2]
+        v_robot = B(theta).T @ v_world
+        goal = getattr(self.inner, "goal_position", lambda: None)()
+        linear = command.value[:2]
+        if command.kind == "velocity":
+            result = self.avoider.avoid_velocity(beliefs.position, B(theta) @ linear,
+                                                 beliefs.obstacles, self.params, goal=goal,
+                                                 v_world=v_world, T=period_s)
+            linear = B(theta).T @ result.command_world
+        else:
+            a_world = world_acceleration(linear, theta, omega, v_robot)
+            result = self.avoider.avoid_acceleration(beliefs.position, v_world, a_world,
+                                                     beliefs.obstacles, self.params, period_s,
+                                                     goal=goal)
+            linear = robot_acceleration(result.command_world, theta, omega, v_robot)
+        self.unreachable = result.unreachable
+        primitive = command.primitive + ("+avoiding" if result.active else "")
+        return dataclasses.replace(command, value=np.array([*linear, command.value[2]]),
+                                   primitive=primitive)
 
 
 def _stop(beliefs: Beliefs, priority: Priority, primitive: str) -> ChassisCommand:

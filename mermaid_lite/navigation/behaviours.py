@@ -12,8 +12,8 @@ import numpy as np
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import RosterEntry
-from mermaid_lite.navigation.actions import (DribbleBall, GoToPosture, Hold, InterceptBall,
-                                             PrimitiveAction, TrackObject)
+from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold,
+                                             InterceptBall, PrimitiveAction, TrackObject)
 from mermaid_lite.navigation.beliefs import Beliefs
 
 
@@ -37,16 +37,27 @@ class SingleAction(Behaviour):
 
 
 def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig) -> Behaviour:
-    """The behaviour that runs a roster entry's task (idle for robots without one)."""
-    if entry is not None and entry.task == "stabilize" and entry.goal and entry.goal.pose:
-        goal = np.asarray(entry.goal.pose, dtype=float)
-        return SingleAction("stabilize", GoToPosture(goal, entry.stabilize, robot))
-    if entry is not None and entry.task == "track" and entry.target_start is not None:
-        hint = np.asarray(entry.target_start, dtype=float)
-        return SingleAction("track", TrackObject(hint, entry.track))
-    if entry is not None and entry.task == "intercept":
-        return SingleAction("intercept", InterceptBall(entry.intercept, robot, ball))
-    if entry is not None and entry.task == "dribble" and entry.goal is not None:
-        goal = np.asarray(entry.goal.xy, dtype=float)
-        return SingleAction("dribble", DribbleBall(goal, robot, ball))
-    return SingleAction("idle", Hold())
+    """The behaviour that runs a roster entry's task (idle for robots without one), its
+    primitive action wrapped by obstacle avoidance unless the task turns it off."""
+    if entry is None:
+        return SingleAction("idle", Hold())
+    action = task_action(entry, robot, ball)
+    if action is None:
+        return SingleAction("idle", Hold())
+    if entry.avoidance.method != "none" and entry.task != "dribble":
+        action = AvoidObstacles(action, robot, entry.avoidance.method,
+                                entry.avoidance.safety_margin_m)
+    return SingleAction(entry.task, action)
+
+
+def task_action(entry: RosterEntry, robot: RobotConfig, ball: BallConfig) -> PrimitiveAction | None:
+    """The primitive action that does a task, or None if the entry lacks what it needs."""
+    if entry.task in ("stabilize", "avoid") and entry.goal is not None:
+        return GoToPosture(entry.goal, entry.stabilize, robot)
+    if entry.task == "track" and entry.target_start is not None:
+        return TrackObject(np.asarray(entry.target_start, dtype=float), entry.track)
+    if entry.task == "intercept":
+        return InterceptBall(entry.intercept, robot, ball)
+    if entry.task == "dribble" and entry.goal is not None:
+        return DribbleBall(np.asarray(entry.goal.xy, dtype=float), robot, ball)
+    return None
