@@ -134,8 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run every variant of a thesis experiment (laws, clocks, thesis or shaped "
                     "commands) through real processes, print the thesis' figures and ours side "
                     "by side (also DIR/results.md) and plot the responses (DIR/NAME.png).")
-    experiment.add_argument("name", choices=("stabilize", "track"),
-                            help="stabilize: section 7.1, Tables 1-2; track: section 7.3, Table 3")
+    experiment.add_argument("name", choices=("stabilize", "track", "avoid", "intercept", "dribble"),
+                            help="stabilize: 7.1, Tables 1-2; track: 7.3, Table 3; avoid: 7.2, "
+                                 "figures 32-33 and moving obstacles; intercept: 7.4, Table 4; "
+                                 "dribble: 7.5, Table 5")
     experiment.add_argument("--out", type=Path, required=True, metavar="DIR",
                             help="output directory (one sub-directory per run)")
     experiment.add_argument("--seed", type=int, default=None,

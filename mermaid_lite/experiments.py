@@ -26,8 +26,9 @@ THESIS_JITTER = ("tune.timing.navigation_period_s=0.045", "tune.timing.navigatio
 @dataclass(frozen=True)
 class Variant:
     label: str
-    clock: str
+    clock: str = "lockstep"
     overrides: tuple[str, ...] = ()
+    scenario: str | None = None  # instead of the experiment's
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class Experiment:
     variants: tuple[Variant, ...]
     columns: tuple[Column, ...]
     thesis: tuple[tuple[str, tuple[str, ...]], ...]  # (row label, one cell per column)
-    plots: tuple[tuple[str, str], ...]  # (csv column, axis label)
+    plots: tuple[tuple[str, str], ...]  # (csv column, axis label); empty: x-y trajectories
     note: str
 
 
@@ -81,6 +82,30 @@ STABILIZE_VARIANTS = tuple(
     for profile in ("thesis", "shaped") for law in ("discrete", "continuous")
     for clock in ("lockstep", "realtime")
 )
+
+def _switch(to: str, which: int = 0, source: str | None = None) -> Callable[[dict], str]:
+    """Time of a mode switch into `to` (from `source`), the first (0) or the last (-1)."""
+    def value(m: dict[str, Any]) -> str:
+        times = [s["t"] for s in m.get("mode_switches", [])
+                 if s["to"] == to and (source is None or s["from"] == source)]
+        return _fmt(times[which]) if times else "-"
+    return value
+
+
+AVOID_COLUMNS = (
+    Column("arrived (s)", lambda m: _fmt(m.get("time_s"))),
+    Column("min clearance (m)", lambda m: _fmt(m.get("min_clearance_m"), 3)),
+    Column("margin (m)", lambda m: _fmt(m.get("safety_margin_m"), 2)),
+    Column("path (m)", lambda m: _fmt(m.get("path_length_m"))),
+    Column("collisions", lambda m: str(m["collisions"])),
+)
+
+
+def _avoid_variants(scenario: str) -> tuple[Variant, ...]:
+    name = scenario.removesuffix(".toml").replace("_", " ")
+    return tuple(Variant(f"{name}, {method}", overrides=(f"avoidance.method={method}",),
+                         scenario=scenario) for method in ("thesis", "potential"))
+
 
 EXPERIMENTS: dict[str, Experiment] = {
     "stabilize": Experiment(
@@ -126,12 +151,77 @@ EXPERIMENTS: dict[str, Experiment] = {
              "through its camera and obstacle tracker. Errors are measured against the true "
              "reference point after the error first stays under 0.10 m.",
     ),
+    "avoid": Experiment(
+        title="7.2 Obstacle avoidance (figures 32-33) and moving obstacles",
+        scenario="avoid_figure32.toml",
+        variants=(*_avoid_variants("avoid_figure32.toml"), *_avoid_variants("avoid_figure33.toml"),
+                  *_avoid_variants("avoid_crossing.toml")),
+        columns=AVOID_COLUMNS,
+        thesis=(("thesis: figure 32 (real and Webots)", ("reaches the goal", "kept", "-", "-", "0")),
+                ("thesis: figure 33 U formation", ("escapes, arrives", "kept", "-", "-", "0"))),
+        plots=(),
+        note="To the goal position through static obstacles (figure 32: sparse; figure 33: a "
+             "U formation, a local minimum) and obstacles crossing the path at up to 2 m/s, "
+             "with the thesis' avoider (chapter 5) and a potential-fields baseline (section "
+             "5.1), both wrapped around the same shaped stabilization. Clearance: robot "
+             "surface (chassis with flippers) to obstacle surface, from the ground truth. The "
+             "thesis prints no obstacle coordinates: the layouts follow its descriptions.",
+    ),
+    "intercept": Experiment(
+        title="7.4 Moving ball interception (Table 4)",
+        scenario="intercept_table4.toml",
+        variants=tuple(Variant(f"{scenario.removesuffix('.toml').replace('_', ' ')}, {mode}",
+                               overrides=(f"intercept.mode={mode}",), scenario=scenario)
+                       for scenario in ("intercept_table4.toml", "intercept_table4_obstacle.toml")
+                       for mode in ("ipng", "tracking")),
+        columns=(Column("possession (s)", lambda m: _fmt(m.get("time_s"))),
+                 Column("stopped with ball (s)", lambda m: _fmt(m.get("stopped_s"))),
+                 Column("t_S1 (s)", _switch("ipng")),
+                 Column("t_S2 (s)", _switch("tracking", -1, "ipng")),
+                 Column("t_S3 (s)", _switch("braking")),
+                 Column("premature touches", lambda m: str(m.get("premature_touches", "-"))),
+                 Column("collisions", lambda m: str(m["collisions"]))),
+        thesis=(("thesis: unobstructed, IPNG", ("-", "8.50", "1.59", "4.58", "6.87", "-", "-")),
+                ("thesis: unobstructed, tracking only", ("-", "9.16", "-", "-", "-", "-", "-")),
+                ("thesis: ball bounces, IPNG", ("-", "6.87", "1.69", "3.78", "5.53", "-", "-")),
+                ("thesis: ball bounces, tracking only", ("-", "10.3", "-", "-", "-", "-", "-"))),
+        plots=(),
+        note="Robot (-2, -2, 0) at rest; the interception point starts at (-1, -3), d_i = "
+             "0.35 m ahead of the ball, which rolls at (0.7, 0.7) m/s decelerating at "
+             "(-0.025, -0.025) m/s^2 as in the thesis (C_rr tuned to 0.0036); second case: an "
+             "obstacle at (1, -1) on the ball's path. Possession: ball centre within R_f + 3 cm, "
+             "between the flippers, relative speed under 0.3 m/s, held 0.5 s. The thesis' "
+             "total time is until the robot stopped with the ball (our 'stopped with ball').",
+    ),
+    "dribble": Experiment(
+        title="7.5 Object transport (Table 5, figures 41-42)",
+        scenario="dribble_table5.toml",
+        variants=(Variant("table 5, unobstructed", scenario="dribble_table5.toml"),
+                  *_avoid_variants("dribble_table5_formation.toml")),
+        columns=(Column("ball at goal (s)", lambda m: _fmt(m.get("time_s"))),
+                 Column("ball lost", lambda m: str(m.get("ball_lost", "-"))),
+                 Column("longest without ball (s)", lambda m: _fmt(m.get("ball_out_of_possession_s"))),
+                 Column("min clearance (m)", lambda m: _fmt(m.get("min_clearance_m"), 3)),
+                 Column("robot path (m)", lambda m: _fmt(m.get("path_length_m"))),
+                 Column("collisions", lambda m: str(m["collisions"]))),
+        thesis=(("thesis: unobstructed (Webots)", ("~20", "no", "-", "-", "-", "-")),
+                ("thesis: through a formation", ("reaches", "no (ball may stop)", "-", "kept", "-", "-"))),
+        plots=(),
+        note="Robot (-4, 0, pi), ball (-4.3, 0) between its flippers, ball to (0, 0): the robot "
+             "must first turn around the ball. The formation leaves a gap the robot alone "
+             "passes but the robot with the ball does not (section 5.5: the larger safety "
+             "radius while dribbling). Clearance counts the ball's surface too.",
+    ),
 }
+
+
+def scenario_of(experiment: Experiment, variant: Variant) -> Path:
+    return SCENARIOS / (variant.scenario or experiment.scenario)
 
 
 def run_variant(experiment: Experiment, variant: Variant, out: Path, seed: int | None) -> dict:
     args = [sys.executable, "-m", "mermaid_lite.cli", "scenario", "run",
-            str(SCENARIOS / experiment.scenario), "--out", str(out), "--clock", variant.clock,
+            str(scenario_of(experiment, variant)), "--out", str(out), "--clock", variant.clock,
             *[f"--set={item}" for item in variant.overrides],
             *(["--seed", str(seed)] if seed is not None else [])]
     done = subprocess.run(args, capture_output=True, text=True)
@@ -149,28 +239,72 @@ def table(experiment: Experiment, results: list[tuple[str, dict]]) -> str:
     return "\n".join(lines)
 
 
-def plot(experiment: Experiment, runs: list[tuple[str, Path]], path: Path) -> None:
+def plot(experiment: Experiment, runs: list[tuple[Variant, Path]], path: Path) -> None:
+    """Responses against time (`experiment.plots`), or the x-y trajectories per scenario."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 3, figsize=(15, 7), sharex=True)
-    for label, out in runs:
-        with (out / "trajectory.csv").open() as f:
-            rows = list(csv.DictReader(f))
-        t = [float(r["t_s"]) for r in rows]
-        for ax, (column, name) in zip(axes.flat, experiment.plots):
-            ax.plot(t, [float(r[column]) for r in rows], label=label, linewidth=1.2)
-            ax.set_ylabel(name)
-            ax.grid(True, alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
-    axes.flat[0].legend(fontsize=7)
+    if experiment.plots:
+        fig, axes = plt.subplots(2, 3, figsize=(15, 7), sharex=True)
+        for variant, out in runs:
+            rows = _rows(out)
+            t = [float(r["t_s"]) for r in rows]
+            for ax, (column, name) in zip(axes.flat, experiment.plots):
+                ax.plot(t, [float(r[column]) for r in rows], label=variant.label, linewidth=1.2)
+                ax.set_ylabel(name)
+                ax.grid(True, alpha=0.3)
+        for ax in axes[-1]:
+            ax.set_xlabel("t (s)")
+        axes.flat[0].legend(fontsize=7)
+    else:
+        scenarios = list(dict.fromkeys(scenario_of(experiment, v) for v, _ in runs))
+        fig, axes = plt.subplots(1, len(scenarios), figsize=(6.5 * len(scenarios), 6),
+                                 squeeze=False)
+        for ax, scenario in zip(axes[0], scenarios):
+            _trajectories(ax, scenario, [(v, o) for v, o in runs
+                                          if scenario_of(experiment, v) == scenario])
     fig.suptitle(experiment.title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _rows(out: Path) -> list[dict[str, str]]:
+    with (out / "trajectory.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def _trajectories(ax: Any, scenario: Path, runs: list[tuple[Variant, Path]]) -> None:
+    """Obstacles (with the safety margin), and each run's robot and ball paths, as figure 32."""
+    from matplotlib.patches import Circle
+
+    from mermaid_lite.scenario import load_scenario
+
+    setup = load_scenario(scenario, runs[0][0].overrides)
+    margin = setup.scenario.avoidance.safety_margin_m
+    for body in setup.bodies:
+        ax.add_patch(Circle(body.position, body.radius, color="black"))
+        ax.add_patch(Circle(body.position, body.radius + margin + setup.robot.body_radius_m,
+                            fill=False, color="green", linewidth=0.8))
+        if body.velocity != (0.0, 0.0):
+            ax.arrow(*body.position, *body.velocity, width=0.02, color="grey")
+    for variant, out in runs:
+        rows = _rows(out)
+        line, = ax.plot([float(r["x_m"]) for r in rows], [float(r["y_m"]) for r in rows],
+                        label=f"robot, {variant.label}", linewidth=1.4)
+        if "ball_x_m" in rows[0]:
+            ax.plot([float(r["ball_x_m"]) for r in rows], [float(r["ball_y_m"]) for r in rows],
+                    "--", color=line.get_color(), label=f"ball, {variant.label}", linewidth=1.0)
+    if setup.scenario.goal is not None:
+        ax.plot(*setup.scenario.goal.xy, "r*", markersize=12, label="goal")
+    ax.set_title(setup.scenario.name)
+    ax.set_aspect("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
 
 
 def run_experiment(name: str, out_dir: Path, seed: int | None = None) -> str:
@@ -179,9 +313,9 @@ def run_experiment(name: str, out_dir: Path, seed: int | None = None) -> str:
     out_dir.mkdir(parents=True, exist_ok=True)
     results, runs = [], []
     for variant in tqdm(experiment.variants, desc=name, unit="run"):
-        out = out_dir / variant.label.replace(", ", "-").replace(" ", "-")
+        out = out_dir / variant.label.replace(", ", "-").replace(" ", "-").replace("/", "-")
         results.append((variant.label, run_variant(experiment, variant, out, seed)))
-        runs.append((variant.label, out))
+        runs.append((variant, out))
     text = f"## {experiment.title}\n\n{experiment.note}\n\n{table(experiment, results)}\n"
     (out_dir / "results.md").write_text(text)
     plot(experiment, runs, out_dir / f"{name}.png")

@@ -131,6 +131,8 @@ class RunMetrics:
         header = "t_s,x_m,y_m,theta_rad,vx_robot_m_s,vy_robot_m_s,omega_rad_s"
         if self.targets:
             header += ",target_x_m,target_y_m,target_vx_m_s,target_vy_m_s"
+        if self.balls:
+            header += ",ball_x_m,ball_y_m,ball_vx_m_s,ball_vy_m_s"
         rows = [header]
         for i, (t, (x, y, theta), (vx, vy, omega)) in enumerate(
                 zip(self.times, self.poses, self.velocities)):
@@ -138,6 +140,8 @@ class RunMetrics:
             values = [t, x, y, theta, c * vx + s * vy, -s * vx + c * vy, omega]
             if self.targets:
                 values += list(self.targets[i])
+            if self.balls:
+                values += list(self.balls[i])
             rows.append(",".join(f"{v:.6g}" for v in values))
         return "\n".join(rows) + "\n"
 

@@ -22,7 +22,15 @@ behind the face (gap < 0: the face caught it during dt), it is placed on the fac
 velocity along n is at least that of the face, v_c . n (v_c: the chassis point at the ball's
 centre, from the robot's pose and velocity, noise CONTACT_SIGMA_M_S; the face's position noise
 FACE_SIGMA_M). A ball faster than the face rolls ahead on its friction. Across n the ball keeps
-its own model: the flippers are a guard, not a grip (section 4.3.3).
+its own model: the flippers are a guard, not a grip (section 4.3.3). Near the face what counts
+is where the ball is relative to the robot's estimated pose (the robot keeps it at R_f), and
+the localisation error is not white: it wanders with a correlation time of about
+LOCALISATION_CORRELATION_S. Taken as white measurement noise, as for a distant ball, it would
+be averaged out of the ball's position but stay in the robot's, and the robot-ball distance
+would be off by the whole localisation error (3 cm measured). So at the face the pose's
+position error moves the ball's apparent position as a first-order Gauss-Markov process
+(process noise, not measurement noise): the estimate follows the detections within a few
+frames and the distance the robot computes carries the camera's noise only.
 
 Inputs, per camera frame (40 ms): zero or one detection in the ROBOT frame (m), noise
 sigma = sigma0 + per_m * distance (NoiseConfig.camera); the robot's pose (x, y, theta) and its
@@ -65,6 +73,7 @@ LOST_AFTER_S = 1.0  # without detections for longer, the ball is reported lost (
 HOLD_MARGIN_SIGMAS = 3.0
 CONTACT_SIGMA_M_S = 0.02  # m/s: odometry's velocity error (~7 mm/s) plus the contact's play
 FACE_SIGMA_M = 0.003  # m: where the ball's centre sits against the face (compliance, geometry)
+LOCALISATION_CORRELATION_S = 0.25  # s: the pose error's correlation time (0.44 after 0.2 s)
 
 H_POSITION = np.eye(2, 4)  # the camera observes the position of [p, v]
 
@@ -131,17 +140,19 @@ class Contact:
 
     position: the robot's centre (m); normal n: its x axis (unit vector), the face's normal;
     reach: R_f (m), where the ball's centre is when it touches the face; v_c: the velocity (m/s)
-    of the chassis point at the ball's centre, v_r + omega J2 (p_b - p_r).
+    of the chassis point at the ball's centre, v_r + omega J2 (p_b - p_r); pose_sigma_m: the
+    localisation's position standard deviation (m, RMS of x and y).
     """
 
     position: Array
     normal: Array
     reach: float
     v_c: Array
+    pose_sigma_m: float
 
     @staticmethod
-    def of(detection_robot: Array, robot_pose: Array, robot_velocity: Array,
-           robot: RobotConfig, sigma_m: float) -> Contact | None:
+    def of(detection_robot: Array, robot_pose: Array, robot_pose_sigma: Array,
+           robot_velocity: Array, robot: RobotConfig, sigma_m: float) -> Contact | None:
         """The face, if the detection lies in the flipper channel within reach of it."""
         d = detection_robot
         R_f = robot.ball_holding_distance_m
@@ -153,7 +164,8 @@ class Contact:
         omega = float(robot_velocity[2])
         v_c = np.asarray(robot_velocity[:2], dtype=np.float64) + omega * np.array(
             [-offset[1], offset[0]])
-        return Contact(robot_pose[0:2].copy(), Bt[:, 0].copy(), R_f, v_c)
+        pose_sigma = math.sqrt(0.5 * (robot_pose_sigma[0] ** 2 + robot_pose_sigma[1] ** 2))
+        return Contact(robot_pose[0:2].copy(), Bt[:, 0].copy(), R_f, v_c, pose_sigma)
 
 
 @dataclass(frozen=True)
@@ -196,11 +208,15 @@ class BallEstimator:
             return  # nothing seen, or a frame older than the state
         d = np.asarray(detection_robot_frame, dtype=np.float64)
         pose = np.asarray(robot_pose, dtype=np.float64)
+        pose_sigma = np.asarray(robot_pose_sigma, dtype=np.float64)
         sigma_m = self._sigma0 + self._sigma_per_m * math.hypot(d[0], d[1])
-        z, R = to_world(d, pose, np.asarray(robot_pose_sigma, dtype=np.float64), sigma_m)
         contact = (None if self._robot is None or robot_velocity is None
-                   else Contact.of(d, pose, np.asarray(robot_velocity, dtype=np.float64),
-                                   self._robot, sigma_m))
+                   else Contact.of(d, pose, pose_sigma,
+                                   np.asarray(robot_velocity, dtype=np.float64), self._robot,
+                                   sigma_m))
+        if contact is not None:  # the pose's position error is process noise at the face
+            pose_sigma = np.array([0.0, 0.0, pose_sigma[2]])
+        z, R = to_world(d, pose, pose_sigma, sigma_m)
         if t - self._t > LOST_AFTER_S:
             # A new ball: at rest until the kick search finds it moving.
             self._x = np.concatenate([z, np.zeros(2)])
@@ -283,11 +299,15 @@ def _predict_held(x: Array, rolled: Array, F: Array, Q: Array, dt: float, contac
                   ) -> tuple[Array, Array, Array]:
     """The free roll (`roll`: state, Jacobian, process noise) with the front face's constraint.
 
-    gap = (p - p_r) . n - R_f of the rolled ball. gap >= 0: the face did not reach it. gap < 0:
+    The pose's position error adds to the position's process noise (module docstring). gap = (p - p_r) . n - R_f of the rolled ball. gap >= 0: the face did not reach it. gap < 0:
     the face caught it: its position along n is the face's (it no longer depends on the prior;
     noise FACE_SIGMA_M) and, unless it was faster, so is its velocity along n (v_c . n, noise
     CONTACT_SIGMA_M_S); M = n n^T projects on what the face sets.
     """
+    # The localisation error's share of the apparent position over dt (Gauss-Markov).
+    wander = contact.pose_sigma_m**2 * -math.expm1(-2.0 * dt / LOCALISATION_CORRELATION_S)
+    Q = Q.copy()
+    Q[0:2, 0:2] += wander * np.eye(2)
     n = contact.normal
     gap = float((rolled[0:2] - contact.position) @ n) - contact.reach
     if gap >= 0.0:

@@ -140,6 +140,36 @@ class DribbleLimits:
 
 
 @dataclass(frozen=True)
+class MeasurementNoise:
+    """Standard deviations (per axis) of what the dribbler is fed, from perception/localisation.
+
+    ball_position_m, ball_velocity_m_s: the ball's estimate (m, m/s, world); distance_m,
+    bearing_rad, distance_rate_m_s, bearing_rate_rad_s: the constraint errors of (4.29)-(4.30)
+    and their rates computed from it and the robot's pose (m, rad, m/s, rad/s). All zero: exact
+    measurements. The defaults were measured in the MuJoCo pipeline (Table 5, six seeds,
+    estimate minus truth while dribbling): the ball's velocity 0.016-0.024 m/s, the distance
+    4-6 mm, the bearing 0.022-0.025 rad, their rates 0.02 m/s and 0.04-0.07 rad/s.
+    """
+
+    ball_position_m: float = 0.01
+    ball_velocity_m_s: float = 0.02
+    distance_m: float = 0.005
+    bearing_rad: float = 0.022
+    distance_rate_m_s: float = 0.02
+    bearing_rate_rad_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("ball_position_m", "ball_velocity_m_s", "distance_m", "bearing_rad",
+                     "distance_rate_m_s", "bearing_rate_rad_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+
+
+EXACT = MeasurementNoise(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class DribbleParams:
     """Dribbling controller parameters.
 
@@ -147,8 +177,14 @@ class DribbleParams:
     lambda_max_rad_s: the object controller's fastest pole (rad/s).
     force_threshold_rad: T_f of (4.50) (rad).
     possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m).
-    recovery_distance_rad_s, recovery_bearing_rad_s: double poles (rad/s) of the recovery PDs on
-    ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS| (m/s²).
+    recovery_distance_rad_s, recovery_bearing_rad_s: the fastest double poles (rad/s) of the
+    recovery PDs on ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS|
+    (m/s²). The poles used are the largest up to these whose response to the measurement noise
+    stays within recovery_noise_m_s2 (RMS, m/s²; for c_2 at the ball, /R_f in rad/s²):
+    `recovery_poles`. Half the ball's friction deceleration C_rr g = 0.147 m/s² by default, so
+    that noise pushes the ball on or holds it back less than its own friction does.
+    noise: `MeasurementNoise` of the inputs; it sets the recovery poles and how much a force of
+    a given size says about its direction (`DirectionFilter`).
     orbit_pole_rad_s: the double pole (rad/s) of the orbit reference's approach to θ_f for small
     errors (`orbit_step`); its rate and acceleration limits come from the wheel budget.
     orientation: the torque law (3.43) giving θ̈_r (z-plane poles, section 3.3.2), with α_r
@@ -161,6 +197,7 @@ class DribbleParams:
     resistance it has to overcome, and its direction is set by noise.
     direction_force_n: f sets the direction θ_f only when ‖f‖ exceeds this (N); a smaller f
     (a ball coasting on its friction as planned) keeps the robot where it is, behind the ball.
+    Above it, θ_f is filtered (`DirectionFilter`): a small f's direction is mostly noise.
     """
 
     design: DribbleDesign = DribbleDesign()
@@ -170,6 +207,8 @@ class DribbleParams:
     recovery_distance_rad_s: float = 4.0
     recovery_bearing_rad_s: float = 4.0
     recovery_accel_max_m_s2: float = 1.0
+    recovery_noise_m_s2: float = 0.07
+    noise: MeasurementNoise = MeasurementNoise()
     orbit_pole_rad_s: float = 4.0
     orientation: TorqueOrientationParams = field(
         default_factory=lambda: TorqueOrientationParams(feed_forward=True)
@@ -181,7 +220,8 @@ class DribbleParams:
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
                      "recovery_distance_rad_s", "recovery_bearing_rad_s",
-                     "recovery_accel_max_m_s2", "orbit_pole_rad_s", "friction_speed_m_s",
+                     "recovery_accel_max_m_s2", "recovery_noise_m_s2", "orbit_pole_rad_s",
+                     "friction_speed_m_s",
                      "goal_tolerance_m", "direction_force_n"):
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
@@ -524,6 +564,38 @@ def _to_robot_frame(theta: float, q_ddot: Vector) -> Vector:
     return out
 
 
+def noise_limited_pole(lam_max: float, sigma_e: float, sigma_rate: float, budget: float
+                       ) -> float:
+    """The largest double pole λ ≤ lam_max (rad/s) of a PD whose noise stays within `budget`.
+
+    A PD -(λ² e + 2λ ė) fed e and ė with independent noise of standard deviations sigma_e and
+    sigma_rate outputs noise of RMS sqrt(λ⁴ σ_e² + 4 λ² σ_ė²); equal to the budget where
+    λ² = (-4 σ_ė² + sqrt(16 σ_ė⁴ + 4 σ_e² budget²)) / (2 σ_e²).
+    """
+    if sigma_e == 0.0:
+        lam = budget / (2.0 * sigma_rate) if sigma_rate > 0.0 else math.inf
+    else:
+        lam2 = (-4.0 * sigma_rate**2 + math.sqrt(16.0 * sigma_rate**4
+                                                  + 4.0 * sigma_e**2 * budget**2)) / (
+            2.0 * sigma_e**2)
+        lam = math.sqrt(lam2)
+    return min(lam_max, lam)
+
+
+def recovery_poles(params: DribbleParams, R_f: float) -> tuple[float, float]:
+    """(λ_r, λ_θ) (rad/s) of (4.51): the fastest within the noise budget (`DribbleParams`).
+
+    With the default noise: 1.8 rad/s on the distance, 2.2 rad/s on the bearing (at λ = 4 the
+    noise alone gave 0.24 m/s² and 0.75 rad/s² RMS in the pipeline).
+    """
+    n = params.noise
+    lam_r = noise_limited_pole(params.recovery_distance_rad_s, n.distance_m,
+                               n.distance_rate_m_s, params.recovery_noise_m_s2)
+    lam_t = noise_limited_pole(params.recovery_bearing_rad_s, n.bearing_rad,
+                               n.bearing_rate_rad_s, params.recovery_noise_m_s2 / R_f)
+    return lam_r, lam_t
+
+
 def control_parts(
     inputs: ControlInputs, R_f: float, m_b: float, params: DribbleParams
 ) -> ControlParts:
@@ -545,7 +617,7 @@ def control_parts(
 
     # (4.51): R⁻¹ E⁻¹ [0, a_rS, 0]ᵀ lies along the first row of E_F; α_θS acts on θ alone.
     err = constraint_errors(q, q_dot, R_f)
-    lam_r, lam_t = params.recovery_distance_rad_s, params.recovery_bearing_rad_s
+    lam_r, lam_t = recovery_poles(params, R_f)
     a_rS = -(lam_r**2 * err.distance_m + 2.0 * lam_r * err.distance_rate_m_s)
     a_rS = float(np.clip(a_rS, -params.recovery_accel_max_m_s2, params.recovery_accel_max_m_s2))
     alpha_tS = -(lam_t**2 * err.bearing_rad + 2.0 * lam_t * err.bearing_rate_rad_s)

@@ -227,31 +227,39 @@ def earliest_rendezvous(targets: Targets, n_targets: int, v0: ArrayLike, c1: Arr
 # ------------------------------------------------------------------------------------------
 
 
-def closing_speed(u: ArrayLike, r_f: float, v_c: float, a_c: float) -> Array:
-    """v(u) = √(v_c² + 2 a_c (u - R_f)) (m/s): the closing speed at u m ahead of the ball's centre
-    on its path that decelerates (relative to the ball) at a_c to v_c at contact (u = R_f)."""
-    gap = np.maximum(np.asarray(u, dtype=np.float64) - r_f, 0.0)
+def closing_speed(u: ArrayLike, r_f: float, v_c: float, a_c: float,
+                  flat_m: float = 0.0) -> Array:
+    """v(u) = √(v_c² + 2 a_c (u - R_f - δ)) (m/s), v_c within δ = flat_m of contact: the closing
+    speed at u m ahead of the ball's centre on its path that decelerates (relative to the ball)
+    at a_c to v_c, then meets the ball (u = R_f) at v_c. The flat end keeps position noise near
+    contact (where √ is steep) out of the speed reference."""
+    gap = np.maximum(np.asarray(u, dtype=np.float64) - r_f - flat_m, 0.0)
     return np.asarray(np.sqrt(v_c * v_c + 2.0 * a_c * gap))
 
 
 def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
-                 closing: ArrayLike | None = None, a_1: float | None = None) -> Array:
+                 closing: ArrayLike | None = None, a_1: float | None = None,
+                 flat_m: float = 0.0) -> Array:
     """Time (s) to contact from u m ahead of the ball on its path, closing at s0 m/s (≥ 0).
 
-    On the curve (s0 = v(u), the default): (v(u) - v_c)/a_c. Slower (s0 < v(u)): the closing
-    speeds up at a_1 (default a_c) until it meets the curve, where s0² + 2 a_1 (u - u_m) equals
-    v(u_m)² = v_c² + 2 a_c (u_m - R_f), at s_m = v(u_m); then it follows the curve:
-    (s_m - s0)/a_1 + (s_m - v_c)/a_c. Faster than the curve it cannot meet the ball at v_c: inf.
+    Past the flat end (u ≥ R_f + δ), on the curve (s0 = v(u), the default): (v(u) - v_c)/a_c.
+    Slower (s0 < v(u)): the closing speeds up at a_1 (default a_c) until it meets the curve,
+    where s0² + 2 a_1 (u - u_m) equals v(u_m)² = v_c² + 2 a_c (u_m - R_f - δ), at s_m = v(u_m);
+    then it follows the curve: (s_m - s0)/a_1 + (s_m - v_c)/a_c. Then δ/v_c on the flat end.
+    Within it: the gap at the mean of s0 and v_c (s0 ≤ v_c). Faster than the curve: inf.
     """
     uu = np.asarray(u, dtype=np.float64)
-    v = closing_speed(uu, r_f, v_c, a_c)
-    if closing is None:
-        return np.asarray((v - v_c) / a_c)
+    v = closing_speed(uu, r_f, v_c, a_c, flat_m)
+    flat = min(flat_m, 1e9)
+    s0 = v if closing is None else np.asarray(closing, dtype=np.float64)
     a1 = a_c if a_1 is None else a_1
-    s0 = np.asarray(closing, dtype=np.float64)
-    u_m = (s0 * s0 - v_c * v_c + 2.0 * a1 * uu + 2.0 * a_c * r_f) / (2.0 * (a1 + a_c))
-    s_m = closing_speed(u_m, r_f, v_c, a_c)
-    t = (s_m - s0) / a1 + (s_m - v_c) / a_c
+    beyond = uu - flat  # the curve's u, measured as if the flat end were not there
+    u_m = (s0 * s0 - v_c * v_c + 2.0 * a1 * beyond + 2.0 * a_c * r_f) / (2.0 * (a1 + a_c))
+    s_m = closing_speed(np.maximum(u_m, r_f), r_f, v_c, a_c)
+    t_curve = (s_m - s0) / a1 + (s_m - v_c) / a_c + flat / v_c
+    inside = uu < r_f + flat
+    t_inside = np.maximum(uu - r_f, 0.0) / np.maximum(0.5 * (s0 + v_c), _TINY)
+    t = np.where(inside, t_inside, t_curve)
     return np.asarray(np.where(s0 <= v + 1e-9, t, np.inf))
 
 
@@ -283,6 +291,7 @@ class PlanningParams:
       ticks in a row (noise alone should not), or six times at once, hand back to planning.
     closing_speed_gain_rad_s, closing_lateral_pole_rad_s: the closing law's speed loop gain and
       the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
+    closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
     contact_tol_m: the closing law hands over to the hold once u ≤ R_f + this.
     hold_extra_decel_m_s2, hold_gentle_s: the hold first brakes at C_rr g + this for
       hold_gentle_s (the ball, pressed on the front face, is not yet caught when the estimate
@@ -290,6 +299,9 @@ class PlanningParams:
     direction_time_constant_s: d is low-pass filtered with this time constant (its noise is
       σ_v / |ṗ_b| rad and moves the path frame); a change beyond direction_jump_rad two ticks
       in a row (a bounce) is taken at once.
+    bearing_time_constant_s: in CLOSING and the hold, the bearing λ(t) the heading follows is
+      low-pass filtered with this time constant (near the ball its noise is σ_p / R_f ≈ 0.1 rad,
+      which the torque law (3.43), K = η/T², would turn into α at the angular limit).
     release_m: in the hold, a ball estimated farther than R_f + this is lost: plan again.
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
@@ -302,9 +314,9 @@ class PlanningParams:
     accel_margin: float = 0.88
     speed_margin: float = 0.95
     angular_reserve: float = 0.08
-    closing_decel_m_s2: float = 1.2
-    closing_accel_m_s2: float = 1.5
-    line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6, 0.8, 1.1, 1.6)
+    closing_decel_m_s2: float = 1.8
+    closing_accel_m_s2: float = 2.0
+    line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6)
     closing_fractions: tuple[float, ...] = (0.0, 0.5, 1.0)
     side_ahead_m: float = 0.5
     side_offset_m: float = 0.55
@@ -322,6 +334,8 @@ class PlanningParams:
     switch_bonus_s: float = 0.1
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
+    closing_flat_m: float = 0.05
+    bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
     direction_time_constant_s: float = 0.15
@@ -340,7 +354,8 @@ class PlanningParams:
                     "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
                     "direction_jump_rad")
-        for name in ("hold_gentle_s", "direction_time_constant_s"):
+        for name in ("hold_gentle_s", "direction_time_constant_s", "closing_flat_m",
+                     "bearing_time_constant_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if self.closing_exit_ticks < 1:
@@ -388,8 +403,9 @@ def line_targets(r_f: float, v_c: float, prm: PlanningParams) -> tuple[Array, Ar
     """(u, closing speed s0, time to contact) of the targets on the ball's path."""
     u = np.repeat(np.asarray(prm.line_targets_m, dtype=np.float64), len(prm.closing_fractions))
     f = np.tile(np.asarray(prm.closing_fractions, dtype=np.float64), len(prm.line_targets_m))
-    s0 = f * closing_speed(u, r_f, v_c, prm.closing_decel_m_s2)
-    tail = closing_time(u, r_f, v_c, prm.closing_decel_m_s2, s0, prm.closing_accel_m_s2)
+    s0 = f * closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m)
+    tail = closing_time(u, r_f, v_c, prm.closing_decel_m_s2, s0, prm.closing_accel_m_s2,
+                        prm.closing_flat_m)
     return u, s0, tail
 
 
@@ -511,8 +527,8 @@ def on_closing_curve(u: float, w: float, du: float, dw: float, heading_error: fl
     bearing): on the ball's path, facing it, and not faster towards it than the closing curve
     allows (slower is fine: the law speeds up onto the curve), within the tolerances (times
     `scale`: 3 for staying on it)."""
-    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2))
-    return (r_f < u <= max(prm.line_targets_m) + 0.1 * scale
+    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m))
+    return (r_f < u <= max(prm.line_targets_m) + 0.05 * scale
             and abs(w) <= scale * prm.closing_lateral_tol_m
             and abs(dw) <= scale * prm.closing_lateral_speed_m_s
             and -v - scale * prm.closing_speed_tol_m_s <= du <= scale * _CLOSING_AWAY_M_S
@@ -529,11 +545,12 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
     ü = ü_d + k (u̇_d - u̇), no faster than a_1 towards the ball; it meets the ball at v_c.
     Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
     """
-    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2))
+    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m))
     if -du < v - _CURVE_BAND:
         ddu = -prm.closing_accel_m_s2
     else:
-        ff = prm.closing_decel_m_s2 * max(-du, 0.0) / v if u > r_f else 0.0
+        ff = (prm.closing_decel_m_s2 * max(-du, 0.0) / v
+              if u > r_f + prm.closing_flat_m else 0.0)
         ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
     lam = prm.closing_lateral_pole_rad_s
     return ddu, -2.0 * lam * dw - lam * lam * w

@@ -858,6 +858,7 @@ class Interceptor:
         self._t = 0.0  # time since initialise (s), from the measured periods
         self._hold_since = 0.0  # when the hold (BRAKING) began (s)
         self._T = 0.04  # the last measured period (s)
+        self._bearing_filtered: float | None = None  # mode "planned": λ(t), low-pass (rad)
         self._target: str | None = None  # mode "planned": the target planned for last
 
     @property
@@ -1026,8 +1027,16 @@ class Interceptor:
 
         # While planning, the heading the robot will need at contact, ∠(-d) (λ(t) once on the
         # ball's path ahead of it): turned to early, while slow, it needs no turning at speed.
-        target = (OrientationReference(math.atan2(-d[1], -d[0])) if mode is M.PLANNED
-                  else None)
+        # Then λ(t), low-pass filtered.
+        if gap > 0.0:
+            lam = math.atan2(-r[1], -r[0])
+            if self._bearing_filtered is None or mode is M.PLANNED:
+                self._bearing_filtered = lam
+            else:
+                k = 1.0 - math.exp(-T / max(pl.bearing_time_constant_s, _TINY))
+                self._bearing_filtered += k * wrap_angle(lam - self._bearing_filtered)
+        target = OrientationReference(math.atan2(-d[1], -d[0]) if mode is M.PLANNED
+                                      else (self._bearing_filtered or 0.0))
         alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
         heading_error = wrap_angle(robot.theta - bearing)
         if mode is M.CLOSING:
