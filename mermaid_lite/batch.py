@@ -30,6 +30,8 @@ from primitives.limits import WheelLimits
 
 FIELD_HALF = (8.5, 5.5)  # m: cases are drawn inside the lines, with a margin
 VISIBLE_M = 4.5  # the camera sees 5 m: the ball's path must come this close to the robot
+VIOLATION_SLACK_M = 0.02  # a clearance below margin - this counts as a violation
+ARRIVE_BAND_M = 0.10  # the avoid task ends its path this close to the goal
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,8 @@ def intercept_cases(n: int, seed: int, mode: str) -> list[Case]:
         if (np.min(np.linalg.norm(path - robot_p, axis=1)) > VISIBLE_M
                 or np.any(np.abs(path[-1]) > FIELD_HALF)):
             continue
-        overrides.append(f"duration_s={min(20.0, round(3.0 * bound + 6.0, 1))}")
+        overrides += [f"duration_s={min(20.0, round(3.0 * bound + 6.0, 1))}",
+                      "end_after_success_s=1.0"]
         cases.append(Case(tuple(overrides), {"bound_s": bound, "bounce": bounce,
                                              "ball_speed_m_s": speed, "distance_m": distance}))
     return cases
@@ -96,15 +99,203 @@ def _unit(angle: float) -> np.ndarray:
     return np.array([math.cos(angle), math.sin(angle)])
 
 
+def shortest_path_length(start: np.ndarray, goal: np.ndarray, discs: list[tuple[np.ndarray, float]],
+                         resolution: float = 0.05) -> float:
+    """Length of the shortest path from start to goal avoiding discs (centre, radius), in the
+    plane: Dijkstra on a grid (8-connected) around them, then shortened by cutting corners
+    along free lines of sight. inf if there is none."""
+    import heapq
+
+    lo = np.minimum(start, goal) - 3.0
+    hi = np.maximum(start, goal) + 3.0
+    shape = tuple(np.ceil((hi - lo) / resolution).astype(int) + 1)
+    xs = lo[0] + resolution * np.arange(shape[0])
+    ys = lo[1] + resolution * np.arange(shape[1])
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    free = np.ones(shape, dtype=bool)
+    for centre, radius in discs:
+        free &= (gx - centre[0]) ** 2 + (gy - centre[1]) ** 2 > radius ** 2
+    cell = lambda p: tuple(np.round((p - lo) / resolution).astype(int))  # noqa: E731
+    source, target = cell(start), cell(goal)
+    if not (free[source] and free[target]):
+        return math.inf
+    steps = [(dx, dy, math.hypot(dx, dy)) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy]
+    dist, previous = {source: 0.0}, {}
+    heap = [(0.0, source)]
+    while heap:
+        d, (i, j) = heapq.heappop(heap)
+        if (i, j) == target:
+            break
+        if d > dist[(i, j)]:
+            continue
+        for dx, dy, w in steps:
+            n = (i + dx, j + dy)
+            if 0 <= n[0] < shape[0] and 0 <= n[1] < shape[1] and free[n]:
+                nd = d + w * resolution
+                if nd < dist.get(n, math.inf):
+                    dist[n], previous[n] = nd, (i, j)
+                    heapq.heappush(heap, (nd, n))
+    if target not in dist:
+        return math.inf
+    path = [target]
+    while path[-1] != source:
+        path.append(previous[path[-1]])
+    points = [lo + resolution * np.array(c) for c in reversed(path)]
+
+    def clear(a: np.ndarray, b: np.ndarray) -> bool:
+        samples = np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(b - a) / resolution) + 1))
+        line = a + samples[:, None] * (b - a)
+        return all(np.all(np.linalg.norm(line - c, axis=1) > r) for c, r in discs)
+
+    length, i = 0.0, 0
+    while i < len(points) - 1:
+        j = len(points) - 1
+        while j > i + 1 and not clear(points[i], points[j]):
+            j -= 1
+        length += float(np.linalg.norm(points[j] - points[i]))
+        i = j
+    return length
+
+
+def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> str:
+    items = [f"{{position={_toml(p)}, velocity={_toml(v)}, radius={r:.3f}}}"
+             for p, v, r in obstacles]
+    return f"obstacles=[{', '.join(items)}]"
+
+
+def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_clear: float,
+            moving_share: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """1-10 obstacles near the straight line from start to goal, some crossing it."""
+    along, length = (goal - start) / np.linalg.norm(goal - start), float(np.linalg.norm(goal - start))
+    normal = np.array([-along[1], along[0]])
+    obstacles = []
+    for _ in range(int(rng.integers(1, 11))):
+        radius = float(rng.uniform(0.2, 0.35))
+        centre = start + rng.uniform(0.2, 0.9) * length * along + rng.uniform(-1.5, 1.5) * normal
+        if min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < keep_clear + radius:
+            continue
+        velocity = np.zeros(2)
+        if rng.uniform() < moving_share:  # crossing the path, timed to meet it
+            speed = rng.uniform(0.3, 2.0)
+            side = 1.0 if rng.uniform() < 0.5 else -1.0
+            velocity = -side * speed * normal
+            centre = centre + side * speed * rng.uniform(1.0, 2.5) * normal
+        obstacles.append((centre, velocity, radius))
+    return obstacles
+
+
+def avoid_cases(n: int, seed: int, method: str) -> list[Case]:
+    """Start and goal 3-8 m apart, 1-10 obstacles of radius 0.2-0.35 m near the straight path,
+    30 % of them crossing it at 0.3-2 m/s. The reference path is the shortest one around the
+    static obstacles (inflated by the robot's size and the margin)."""
+    rng = np.random.default_rng(seed)
+    robot = RobotConfig()
+    margin = 0.10
+    cases = []
+    while len(cases) < n:
+        start = rng.uniform(-1, 1, 2) * np.array(FIELD_HALF) * 0.8
+        goal = start + rng.uniform(3.0, 8.0) * _unit(rng.uniform(-math.pi, math.pi))
+        if np.any(np.abs(goal) > FIELD_HALF):
+            continue
+        obstacles = _layout(rng, start, goal, robot.body_radius_m + margin + 0.2, 0.3)
+        static = [(p, r + robot.body_radius_m + margin) for p, v, r in obstacles if not v.any()]
+        shortest = shortest_path_length(start, goal, static)
+        straight = float(np.linalg.norm(goal - start))
+        overrides = (f"robot.pose={_toml([*start, rng.uniform(-math.pi, math.pi)])}",
+                     f"goal.position={_toml(goal)}", _obstacles_toml(obstacles),
+                     f"avoidance.method={method}", f"avoidance.safety_margin_m={margin}",
+                     f"duration_s={round(3.0 * straight + 8.0, 1)}", "end_after_success_s=0.5")
+        cases.append(Case(overrides, {"obstacles": len(obstacles),
+                                      "moving": sum(bool(v.any()) for _, v, _ in obstacles),
+                                      "reachable": math.isfinite(shortest),
+                                      "shortest_m": shortest, "straight_m": straight}))
+    return cases
+
+
+def _percentiles(values: list[float]) -> str:
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    if not values:
+        return "-"
+    p = np.percentile(values, [10, 50, 90])
+    return f"{p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f}"
+
+
+def _median(values: list[float]) -> str:
+    return f"{np.median(values):.2f}" if values else "-"
+
+
+def _rate(part: int, whole: int) -> str:
+    return "-" if whole == 0 else f"{100 * part / whole:.1f} % ({part}/{whole})"
+
+
+def intercept_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
+    time_s, bound = m.get("time_s"), case.facts["bound_s"]
+    return {"time_s": time_s, "ratio": time_s / bound if time_s else None,
+            "premature_touches": m.get("premature_touches"), "collisions": m.get("collisions")}
+
+
+def intercept_summary(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["| variant | success | time (s) p10/p50/p90 | time / bound p10/p50/p90 | "
+             "success with a bounce | runs with premature touches |", "|---|---|---|---|---|---|"]
+    for variant, mine in _by_variant(rows):
+        ok = [r for r in mine if r["success"]]
+        bounced = [r for r in mine if r["bounce"]]
+        lines.append(f"| {variant} | {_rate(len(ok), len(mine))} | "
+                     f"{_percentiles([r['time_s'] for r in ok])} | "
+                     f"{_percentiles([r['ratio'] for r in ok if not r['bounce']])} | "
+                     f"{_rate(sum(r['success'] for r in bounced), len(bounced))} | "
+                     f"{sum(1 for r in mine if r['premature_touches'])} |")
+    return lines + ["", "Time: to possession. Ratios are over runs without a bounce (the bound "
+                        "assumes the ball's free path)."]
+
+
+def avoid_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
+    clearance, margin = m.get("min_clearance_m"), m.get("safety_margin_m", 0.10)
+    path, shortest = m.get("path_length_m"), case.facts["shortest_m"] - ARRIVE_BAND_M
+    return {"time_s": m.get("time_s"), "min_clearance_m": clearance,
+            "violation": clearance is not None and clearance < margin - VIOLATION_SLACK_M,
+            "ratio": path / shortest if m.get("success") and math.isfinite(shortest) else None,
+            "collisions": m.get("collisions")}
+
+
+def avoid_summary(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["| variant | arrived (reachable) | clearance violations | collisions (runs) | "
+             "min clearance p10/p50/p90 (m) | path / shortest p10/p50/p90 | time (s) p50 |",
+             "|---|---|---|---|---|---|---|"]
+    for variant, mine in _by_variant(rows):
+        reachable = [r for r in mine if r["reachable"]]
+        lines.append(f"| {variant} | {_rate(sum(r['success'] for r in reachable), len(reachable))}"
+                     f" | {sum(r['violation'] for r in mine)} | "
+                     f"{sum(1 for r in mine if r['collisions'])} | "
+                     f"{_percentiles([r['min_clearance_m'] for r in mine])} | "
+                     f"{_percentiles([r['ratio'] for r in mine])} | "
+                     f"{_median([r['time_s'] for r in mine if r['success']])} |")
+    return lines + ["", f"A violation: min clearance below the margin minus "
+                        f"{100 * VIOLATION_SLACK_M:.0f} cm. Shortest: around the static obstacles "
+                        "(moving ones ignored), inflated by the robot's size and the margin."]
+
+
+def _by_variant(rows: list[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
+    return [(v, [r for r in rows if r["variant"] == v])
+            for v in dict.fromkeys(r["variant"] for r in rows)]
+
+
 @dataclass(frozen=True)
 class BatchKind:
     scenario: str
     cases: Callable[[int, int, str], list[Case]]
     variants: tuple[str, ...]  # passed to `cases` (e.g. the interception mode)
+    row: Callable[[dict[str, Any], Case], dict[str, Any]]  # metrics -> results.csv columns
+    summary: Callable[[list[dict[str, Any]]], list[str]]  # rows -> a markdown table
+    ratio_label: str  # what `ratio` is, for the plot
 
 
 BATCHES = {
-    "intercept": BatchKind("intercept_table4.toml", intercept_cases, ("ipng", "tracking")),
+    "intercept": BatchKind("intercept_table4.toml", intercept_cases, ("ipng", "tracking"),
+                           intercept_row, intercept_summary,
+                           "time to possession / minimum-time bound"),
+    "avoid": BatchKind("avoid_figure32.toml", avoid_cases, ("thesis", "potential"),
+                       avoid_row, avoid_summary, "path length / shortest collision-free path"),
 }
 
 
@@ -113,7 +304,7 @@ def run_case(scenario: Path, case: Case, out: Path) -> dict[str, Any]:
             "--out", str(out), "--clock", "lockstep", *[f"--set={o}" for o in case.overrides]]
     done = subprocess.run(args, capture_output=True, text=True)
     if done.returncode != 0:
-        return {"success": False, "time_s": None, "error": done.stderr.strip().splitlines()[-1:]}
+        return {"success": False, "error": done.stderr.strip().splitlines()[-1:]}
     return json.loads((out / "metrics.json").read_text())
 
 
@@ -123,75 +314,39 @@ def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[st
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     chosen = variants or batch.variants
-    total = runs * len(chosen)
-    with tqdm(total=total, desc=kind, unit="run") as progress:
+    with tqdm(total=runs * len(chosen), desc=kind, unit="run") as progress:
         for variant in chosen:
             for i, case in enumerate(batch.cases(runs, seed, variant)):
                 m = run_case(SCENARIOS / batch.scenario, case, out_dir / variant / f"{i:04d}")
-                time_s = m.get("time_s")
-                bound = case.facts.get("bound_s")
                 rows.append({"variant": variant, "run": i, **case.facts,
-                             "success": bool(m.get("success")), "time_s": time_s,
-                             "ratio": time_s / bound if time_s and bound else None,
-                             "premature_touches": m.get("premature_touches"),
-                             "collisions": m.get("collisions")})
+                             "success": bool(m.get("success")), **batch.row(m, case)})
                 progress.update()
     with (out_dir / "results.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    text = summary(kind, rows, seed)
+    text = "\n".join([f"## Batch: {kind}, {runs} runs per variant (seed {seed})", "",
+                      *batch.summary(rows)]) + "\n"
     (out_dir / "summary.md").write_text(text)
-    plot(rows, out_dir / "batch.png")
+    plot(rows, batch.ratio_label, out_dir / "batch.png")
     return text
 
 
-def _percentiles(values: list[float]) -> str:
-    if not values:
-        return "-"
-    p = np.percentile(values, [10, 50, 90])
-    return f"{p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f}"
-
-
-def summary(kind: str, rows: list[dict[str, Any]], seed: int) -> str:
-    lines = [f"## Batch: {kind} (seed {seed})", "",
-             "| variant | runs | success | time (s) p10/p50/p90 | time / bound p10/p50/p90 "
-             "| success with a bounce | premature touches (runs) |",
-             "|---|---|---|---|---|---|---|"]
-    for variant in dict.fromkeys(r["variant"] for r in rows):
-        mine = [r for r in rows if r["variant"] == variant]
-        ok = [r for r in mine if r["success"]]
-        bounced = [r for r in mine if r.get("bounce")]
-        lines.append(
-            f"| {variant} | {len(mine)} | {100 * len(ok) / len(mine):.1f} % | "
-            f"{_percentiles([r['time_s'] for r in ok])} | "
-            f"{_percentiles([r['ratio'] for r in ok if not r.get('bounce')])} | "
-            f"{sum(r['success'] for r in bounced)}/{len(bounced)} | "
-            f"{sum(1 for r in mine if r['premature_touches'])} |")
-    lines += ["", "Ratios are over runs without a bounce (the bound assumes the ball's free path)."]
-    return "\n".join(lines) + "\n"
-
-
-def plot(rows: list[dict[str, Any]], path: Path) -> None:
+def plot(rows: list[dict[str, Any]], ratio_label: str, path: Path) -> None:
+    """Histogram of each variant's ratio (to the bound or the shortest path)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
-    for variant in dict.fromkeys(r["variant"] for r in rows):
-        ok = [r for r in rows if r["variant"] == variant and r["success"] and r["ratio"]]
-        left.hist([r["ratio"] for r in ok], bins=30, alpha=0.5, label=variant)
-        right.scatter([r["bound_s"] for r in ok], [r["time_s"] for r in ok], s=8, label=variant)
-    top = max([r["bound_s"] for r in rows] + [1.0])
-    right.plot([0, top], [0, top], "k--", linewidth=0.8, label="bound")
-    left.set_xlabel("time to possession / minimum-time bound")
-    left.set_ylabel("runs")
-    right.set_xlabel("minimum-time bound (s)")
-    right.set_ylabel("time to possession (s)")
-    for ax in (left, right):
-        ax.legend()
-        ax.grid(True, alpha=0.3)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for variant, mine in _by_variant(rows):
+        ratios = [r["ratio"] for r in mine if r["ratio"] is not None]
+        ax.hist(ratios, bins=30, alpha=0.5, label=f"{variant} ({len(ratios)} runs)")
+    ax.set_xlabel(ratio_label)
+    ax.set_ylabel("runs")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -148,6 +148,7 @@ class Command(Message, frozen=True, kw_only=True):
     action: str  # primitive action in charge
     behaviour: str
     primitive: str = ""  # the navigation primitive (or mode) the action used
+    status: Literal["running", "success", "failure"] = "running"  # the action's, after this step
     markers: dict[str, Vec2] = {}  # named world-frame points for the viewer (e.g. the goal)
 
 
@@ -257,6 +258,7 @@ class RunInfo(Message, frozen=True, kw_only=True):
     clock: Literal["lockstep", "realtime"]
     seed: int
     duration_s: F
+    end_after_success_s: F | None  # end the run this long after the task robot's success
     timing: TimingConfig
     field: FieldConfig
     robot: RobotConfig  # the model the world simulates (viewer footprints)

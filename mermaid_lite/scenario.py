@@ -148,6 +148,8 @@ class Scenario(_Section, kw_only=True):
     name: Annotated[str, msgspec.Meta(min_length=1)]
     task: Task
     duration_s: Positive
+    # End early, this long after the task robot's primitive action reports success (batches).
+    end_after_success_s: Annotated[float, msgspec.Meta(ge=0.0)] | None = None
     seed: Annotated[int, msgspec.Meta(ge=0)] = 0
     clock: Clock = "lockstep"
     robot: RobotStart

@@ -30,7 +30,11 @@ be averaged out of the ball's position but stay in the robot's, and the robot-ba
 would be off by the whole localisation error (3 cm measured). So at the face the pose's
 position error moves the ball's apparent position as a first-order Gauss-Markov process
 (process noise, not measurement noise): the estimate follows the detections within a few
-frames and the distance the robot computes carries the camera's noise only.
+frames and the distance the robot computes carries the camera's noise only. A ball at the face
+moves with the robot: one detection beyond the kick gate (an outlier: 5 sigma, 7 cm off, was
+seen once in 250 frames) is held back until the next detection confirms that the ball left
+(then both are folded in as above) or contradicts it (then it is dropped); a kick search on
+the outlier alone made a held ball leave at 2 m/s.
 
 Inputs, per camera frame (40 ms): zero or one detection in the ROBOT frame (m), noise
 sigma = sigma0 + per_m * distance (NoiseConfig.camera); the robot's pose (x, y, theta) and its
@@ -195,6 +199,8 @@ class BallEstimator:
         self._P = np.zeros((4, 4))
         self._t = -math.inf  # time of the state = time of the last detection
         self._frames: list[_Frame] = []  # the last KICK_WINDOW detections
+        self._held = False  # the last detection was at the robot's face
+        self._suspect: _Frame | None = None  # a detection off the face, not yet confirmed
         self.kicks = 0  # detections explained as kicks or bounces (a diagnostic)
 
     def update(self, detection_robot_frame: Array | None, robot_pose: Array,
@@ -224,15 +230,34 @@ class BallEstimator:
             self._P[0:2, 0:2] = R
             self._t = t
             self._frames = []
+            self._held, self._suspect = False, None
             return
         latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P,
                         contact=contact)
-        x, P = self._predict(self._x, self._P, t - self._t, kicked=False, contact=contact)
-        if innovation(x, P, H_POSITION, z, R).nis > KICK_GATE:
-            self._search_kick(latest)
+        if self._outside_gate(latest):
+            if self._held and self._suspect is None:
+                self._suspect = latest  # a ball at the face: wait for the next detection
+                return
+            if self._suspect is not None:  # confirmed: the ball did leave the face
+                self._fold(self._suspect)
+                latest = replace(latest, prior_t=self._t, prior_x=self._x, prior_P=self._P)
+        self._suspect = None  # folded in, or an outlier the next detection contradicted
+        self._fold(latest)
+        self._held = contact is not None
+
+    def _outside_gate(self, frame: _Frame) -> bool:
+        """The detection is beyond KICK_GATE of the prediction: a kick, a bounce or an outlier."""
+        x, P = self._predict(self._x, self._P, frame.t - self._t, kicked=False,
+                             contact=frame.contact)
+        return innovation(x, P, H_POSITION, frame.z, frame.R).nis > KICK_GATE
+
+    def _fold(self, frame: _Frame) -> None:
+        """Filter one detection in: a kick search beyond the gate, a Kalman update within."""
+        if self._outside_gate(frame):
+            self._search_kick(frame)
         else:
-            self._x, self._P, frames = self._refilter([latest], kicked=False)
-            self._remember(self._frames + frames, t)
+            self._x, self._P, frames = self._refilter([frame], kicked=False)
+            self._remember(self._frames + frames, frame.t)
 
     def estimate(self, t: float) -> BallState | None:
         """The ball predicted to t (not before the last detection), or None if lost."""

@@ -94,6 +94,9 @@ _PLAN_GRID = np.linspace(0.0, 12.0, 97)  # samples of λt for `predicted_pull`
 _PULL_TOL = 0.01  # a planned force may turn back by 1% of the friction deceleration (rounding)
 _LAMBDA_FLOOR = 1e-3  # `object_pole` searches λ down to this share of λ_max
 _NEGLIGIBLE_RAD_S2 = 1e-12  # a wheel acceleration this small does not bound a scale factor
+# f measures a direction only when ‖f‖ exceeds this many σ_f: below it atan2(f) is spread over
+# more than ±0.5 rad, no longer a Gaussian measurement of the direction (`filter_direction`).
+DIRECTION_SIGNIFICANCE = 2.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -176,7 +179,9 @@ class DribbleParams:
     design: the admissible ball motion (`DribbleDesign`).
     lambda_max_rad_s: the object controller's fastest pole (rad/s).
     force_threshold_rad: T_f of (4.50) (rad).
-    possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m).
+    possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m): 3 σ of
+    the distance's measurement noise, so that the push starts with the ball against the face
+    (at 5 cm it started with the robot still 2 cm short of the ball after the orbit).
     recovery_distance_rad_s, recovery_bearing_rad_s: the fastest double poles (rad/s) of the
     recovery PDs on ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS|
     (m/s²). The poles used are the largest up to these whose response to the measurement noise
@@ -192,9 +197,11 @@ class DribbleParams:
     friction_speed_m_s: v_eps (m/s): below this ball speed friction loses the direction of the
     ball's velocity (Coulomb friction at rest opposes the push) and the push must overcome it
     before the ball moves (`friction_estimate`); about C_rr g T, or the velocity noise if larger.
-    goal_tolerance_m: within this distance of the goal (m) the ball has arrived and no force is
-    asked for, until it is twice as far again: there the PD force is far below the rolling
-    resistance it has to overcome, and its direction is set by noise.
+    goal_tolerance_m: once the ball comes to rest within this distance of the goal (m), by
+    itself on its friction (`rest_point`), it has arrived and no force is asked for, until that
+    is twice as far again: there the PD force is far below the rolling resistance it has to
+    overcome, and its direction is set by noise; and a ball rolling in to stop there needs no
+    braking the robot could only give by going round it (it did, and lost the ball).
     direction_force_n: f sets the direction θ_f only when ‖f‖ exceeds this (N); a smaller f
     (a ball coasting on its friction as planned) keeps the robot where it is, behind the ball.
     Above it, θ_f is filtered (`DirectionFilter`): a small f's direction is mostly noise.
@@ -203,11 +210,11 @@ class DribbleParams:
     design: DribbleDesign = DribbleDesign()
     lambda_max_rad_s: float = 1.0
     force_threshold_rad: float = math.radians(15.0)
-    possession_tolerance_m: float = 0.05
+    possession_tolerance_m: float = 0.015
     recovery_distance_rad_s: float = 4.0
     recovery_bearing_rad_s: float = 4.0
     recovery_accel_max_m_s2: float = 1.0
-    recovery_noise_m_s2: float = 0.07
+    recovery_noise_m_s2: float = 10.0
     noise: MeasurementNoise = MeasurementNoise()
     orbit_pole_rad_s: float = 4.0
     orientation: TorqueOrientationParams = field(
@@ -270,7 +277,27 @@ def admissible_ball_motion(
         raise ValueError(f"{design} leaves no admissible ball speed (v_max = {v_max:.3g} m/s)")
     brake = ball.rolling_resistance * G
     f_max = ball.mass_kg * (design.ball_accel_m_s2 + brake)
-    return DribbleLimits(v_max, design.ball_accel_m_s2, f_max, brake, h)
+    limits = DribbleLimits(v_max, design.ball_accel_m_s2, f_max, brake, h)
+    if traction_rate(limits, design, robot) < design.turn_rate_rad_s:
+        raise ValueError(f"{design}: the wheels' traction cannot orbit at ω_turn")
+    return limits
+
+
+def traction_rate(limits: DribbleLimits, design: DribbleDesign, robot: RobotConfig) -> float:
+    """The fastest orbit (rad/s) whose chassis acceleration fits the rim acceleration budget.
+
+    Orbiting the ball at ω, with ω̇ up to α_turn, while it accelerates at a_max, the chassis
+    accelerates (world frame) by up to a_max + R_f α_turn + R_f ω²; the wheels' traction must
+    give that force, as for a rim acceleration of the same size, within μ r α^a_MAX:
+    ω ≤ sqrt((μ r α^a_MAX - a_max - R_f α_turn) / R_f) (1.9 rad/s by default). Kinematics alone
+    (the wheel speeds are constant on a steady orbit) allowed 4.8 rad/s at rest; in the MuJoCo
+    world the robot then orbited at 2.6 rad/s, its wheel servos lagged their set-points by
+    0.2-0.4 rad/s under the centripetal load and the robot drifted 1-3 cm away from the ball.
+    """
+    R_f = robot.ball_holding_distance_m
+    _, rim_accel = _rim_budget(robot, design)
+    spare = rim_accel - limits.a_max_m_s2 - R_f * design.turn_accel_rad_s2
+    return math.sqrt(max(spare, 0.0) / R_f)
 
 
 def orbit_limits(
@@ -280,12 +307,15 @@ def orbit_limits(
 
     The budget of `admissible_ball_motion` at the ball's current speed v: rim speed
     v + ω h ≤ μ r ω^a_MAX, rim acceleration a_max + ω v + |ω̇| h ≤ μ r α^a_MAX, keeping α_turn for
-    ω̇. At v ≤ v_max both are at least (ω_turn, α_turn) by construction; a slower ball leaves
-    more (a ball at rest: 4.8 rad/s and 2.7 rad/s² by default).
+    ω̇; and traction (`traction_rate`): the orbit's centripetal acceleration R_f ω² is no
+    wheel acceleration (the wheel speeds stay constant) but the wheels must push the chassis
+    round with that force all the same. At v ≤ v_max all are at least (ω_turn, α_turn) by
+    construction; a slower ball leaves more (a ball at rest: 1.9 rad/s, traction-bound (the
+    rim speed alone would allow 4.8), and 2.7 rad/s² by default).
     """
     h, v = limits.rim_lever_m, max(ball_speed, 0.0)
     rim_speed, rim_accel = _rim_budget(robot, design)
-    omega_lim = (rim_speed - v) / h
+    omega_lim = min((rim_speed - v) / h, traction_rate(limits, design, robot))
     if v > 0.0:
         omega_lim = min(omega_lim, (rim_accel - limits.a_max_m_s2
                                     - design.turn_accel_rad_s2 * h) / v)
@@ -447,6 +477,11 @@ def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: fl
                       * (w * v_hat + (1.0 - w) * push_dir))
 
 
+def rest_point(p_b: Vector, v_b: Vector, brake: float) -> Vector:
+    """Where the ball comes to rest (m, world) rolling on its friction: p_b + v_b |v_b| / (2 C_rr g)."""
+    return np.asarray(p_b + v_b * float(np.linalg.norm(v_b)) / (2.0 * brake))
+
+
 def ball_acceleration_estimate(v_b: Vector, ball: BallConfig, T: float) -> Vector:
     """p̈_b (m/s², world) of the ball left alone over the coming period T: friction (4.2).
 
@@ -469,6 +504,51 @@ def object_force(
     n = float(np.linalg.norm(u_pd))
     push_dir = u_pd / n if n > 0.0 else np.zeros(2)
     return np.asarray(u_pd - friction_estimate(v_b, push_dir, ball, v_eps))  # (4.25)
+
+
+@dataclass(frozen=True)
+class DirectionFilter:
+    """θ_f (rad, world) and its variance P (rad²): a scalar Kalman filter on f's direction.
+
+    The object controller's f carries the ball estimate's noise, m_b sqrt((λ² σ_p)² +
+    (2λ σ_v)²) per axis (`force_noise`); across f that turns its direction by that over ‖f‖,
+    which near the goal (‖f‖ of a few 10 mN) is tenths of a radian at 25 Hz: the orbit would
+    chase it and the gate (4.50) flicker. The direction a plan asks for turns at most at the
+    design's orbit rate ω_turn, so θ_f is a random walk of (ω_turn T)² per step, measured by
+    atan2(f) with variance (σ_f / ‖f‖)². A large f is followed within a step or two (gain 0.75
+    at 0.2 N), a small one barely moves θ_f. With exact measurements θ_f = atan2(f).
+    """
+
+    theta: float
+    P: float
+
+
+def force_noise(lam: float, m_b: float, noise: MeasurementNoise) -> float:
+    """σ_f (N, per axis) of u = -K x (4.25)-(4.26) fed the ball's estimate with `noise`."""
+    k_p, k_d = object_gains(lam)
+    return m_b * math.hypot(k_p * noise.ball_position_m, k_d * noise.ball_velocity_m_s)
+
+
+def filter_direction(
+    prev: DirectionFilter | None, f: Vector, sigma_f: float, turn_rate: float, T: float,
+    min_force: float, theta: float,
+) -> DirectionFilter:
+    """One step of `DirectionFilter`: predict over T, update with atan2(f) if ‖f‖ exceeds both
+    min_force and DIRECTION_SIGNIFICANCE σ_f (a force that small is coasting, or noise).
+
+    With no filter yet, θ_f starts at atan2(f) (at the heading θ if f = 0).
+    """
+    F = float(np.linalg.norm(f))
+    r = (sigma_f / F) ** 2 if F > 0.0 else math.inf
+    min_force = max(min_force, DIRECTION_SIGNIFICANCE * sigma_f)
+    if prev is None:
+        return DirectionFilter(math.atan2(f[1], f[0]) if F > 0.0 else theta, min(r, math.pi**2))
+    P = prev.P + (turn_rate * T) ** 2
+    if not F > min_force:
+        return DirectionFilter(prev.theta, min(P, math.pi**2))
+    K = P / (P + r)
+    innovation = wrap_angle(math.atan2(f[1], f[0]) - prev.theta)
+    return DirectionFilter(wrap_angle(prev.theta + K * innovation), (1.0 - K) * P)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -634,16 +714,23 @@ def control_parts(
 
 
 def push_enabled(
-    theta: float, bearing: float, theta_f: float, distance_error: float, params: DribbleParams
+    theta: float, bearing: float, theta_f: float, distance_error: float, params: DribbleParams,
+    was_open: bool = False,
 ) -> bool:
     """(4.50): push only from behind the ball w.r.t. f: heading and bearing within T_f of θ_f.
 
     The bearing is the robot's direction to the ball, atan2(-y, -x); (4.50) checks θ_r only,
     which equals it while (4.30) holds. The ball must also be held (distance within tolerance).
+    Hysteresis (`was_open`: the gate was open last step): an open gate closes only beyond
+    T_f + 3 σ of the bearing's noise and twice the distance tolerance, so that measurement noise
+    about the thresholds does not switch the push on and off at 25 Hz (it did, 10 to 30 times a
+    run).
     """
-    T_f = params.force_threshold_rad
+    T_f, tol = params.force_threshold_rad, params.possession_tolerance_m
+    if was_open:
+        T_f, tol = T_f + 3.0 * params.noise.bearing_rad, 2.0 * tol
     return (abs(wrap_angle(theta - theta_f)) <= T_f and abs(wrap_angle(bearing - theta_f)) <= T_f
-            and abs(distance_error) <= params.possession_tolerance_m)
+            and abs(distance_error) <= tol)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -790,10 +877,12 @@ class Dribbler:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the pole, the orbit reference, the orientation loop's memory, θ_f, arrival."""
+        """Forget the pole, the orbit reference, the orientation loop's memory, θ_f, the gate,
+        arrival."""
         self._orbit: OrbitReference | None = None
         self._orientation = TorqueOrientationState()
-        self._theta_f: float | None = None
+        self._direction: DirectionFilter | None = None
+        self._pushing = False  # the gate (4.50) was open last step
         self._arrived = False
         self._lam: float | None = None
 
@@ -813,14 +902,14 @@ class Dribbler:
         # Object controller (4.25)-(4.28), silent once the ball has arrived (with hysteresis).
         lam = self._lam = place_pole(self._lam, p_b - p_g, v_b, self.limits,
                                      p.lambda_max_rad_s)
-        to_goal = float(np.linalg.norm(p_b - p_g))
+        to_goal = float(np.linalg.norm(rest_point(p_b, v_b, self.limits.brake_m_s2) - p_g))
         self._arrived = to_goal <= (2.0 if self._arrived else 1.0) * p.goal_tolerance_m
         f = (np.zeros(2) if self._arrived
              else object_force(p_b, v_b, p_g, lam, ball, p.friction_speed_m_s))
-        F = float(np.linalg.norm(f))
-        if F > p.direction_force_n or self._theta_f is None:
-            self._theta_f = math.atan2(f[1], f[0]) if F > 0.0 else theta
-        theta_f = self._theta_f
+        sigma_f = force_noise(lam, ball.mass_kg, p.noise)
+        self._direction = filter_direction(self._direction, f, sigma_f,
+                                           p.design.turn_rate_rad_s, T, p.direction_force_n, theta)
+        theta_f = self._direction.theta
 
         # Ball-centred frame (section 4.3.3) and the gate (4.50).
         q = np.array([pose[0] - p_b[0], pose[1] - p_b[1], theta])
@@ -830,8 +919,13 @@ class Dribbler:
         # (4.47) pushes with F = ‖f‖; the robot can give only the part of f along its push
         # direction (to the ball): ‖f‖ cos δ, δ ≤ T_f, once the gate is open, and no pull when
         # f points back at it (a coasting ball asking for a little more braking than friction).
+        # A push below DIRECTION_SIGNIFICANCE σ_f is noise about a coasting plan: none is
+        # started (one under way goes on while f still pushes: hysteresis, as for the gate).
         F_push = max(0.0, float(f @ (-q[:2])) / math.hypot(q[0], q[1]))
-        push = F_push > 0.0 and push_enabled(theta, bearing, theta_f, err.distance_m, p)
+        was_open = self._pushing
+        push = self._pushing = (
+            F_push > (0.0 if was_open else DIRECTION_SIGNIFICANCE * sigma_f)
+            and push_enabled(theta, bearing, theta_f, err.distance_m, p, was_open))
 
         # θ̈_r: the torque law (3.43) following the orbit reference towards θ_f.
         if self._orbit is None:

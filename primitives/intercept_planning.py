@@ -292,6 +292,7 @@ class PlanningParams:
     closing_speed_gain_rad_s, closing_lateral_pole_rad_s: the closing law's speed loop gain and
       the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
+    closing_entry_m: the closing law takes over no farther than this ahead of the ball.
     contact_tol_m: the closing law hands over to the hold once u ≤ R_f + this.
     hold_extra_decel_m_s2, hold_gentle_s: the hold first brakes at C_rr g + this for
       hold_gentle_s (the ball, pressed on the front face, is not yet caught when the estimate
@@ -314,8 +315,8 @@ class PlanningParams:
     accel_margin: float = 0.88
     speed_margin: float = 0.95
     angular_reserve: float = 0.08
-    closing_decel_m_s2: float = 1.8
-    closing_accel_m_s2: float = 2.0
+    closing_decel_m_s2: float = 1.3
+    closing_accel_m_s2: float = 1.6
     line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6)
     closing_fractions: tuple[float, ...] = (0.0, 0.5, 1.0)
     side_ahead_m: float = 0.5
@@ -335,6 +336,11 @@ class PlanningParams:
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.05
+    closing_entry_m: float = 0.65
+    box_for_present_heading: bool = True
+    turn_first_rad: float = math.inf
+    turn_share: float = 0.25
+    turn_first_coupling_m_s2: float = 1.0
     bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
@@ -354,6 +360,8 @@ class PlanningParams:
                     "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
                     "direction_jump_rad")
+        if not self.closing_entry_m > self.clearance_m:
+            raise ValueError("closing_entry_m must exceed clearance_m")
         for name in ("hold_gentle_s", "direction_time_constant_s", "closing_flat_m",
                      "bearing_time_constant_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
@@ -528,7 +536,7 @@ def on_closing_curve(u: float, w: float, du: float, dw: float, heading_error: fl
     allows (slower is fine: the law speeds up onto the curve), within the tolerances (times
     `scale`: 3 for staying on it)."""
     v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m))
-    return (r_f < u <= max(prm.line_targets_m) + 0.05 * scale
+    return (r_f < u <= prm.closing_entry_m + 0.05 * (scale - 1.0)
             and abs(w) <= scale * prm.closing_lateral_tol_m
             and abs(dw) <= scale * prm.closing_lateral_speed_m_s
             and -v - scale * prm.closing_speed_tol_m_s <= du <= scale * _CLOSING_AWAY_M_S
@@ -539,18 +547,17 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
                          prm: PlanningParams) -> tuple[float, float]:
     """(ü, ẅ) (m/s², relative to the ball, along and across its path): the closing law.
 
-    Along the path: slower than the curve by more than _CURVE_BAND, the closing speeds up at
-    a_1 (`closing_time`'s model); near it, the relative speed follows u̇_d = -v(u)
-    (`closing_speed`) with its feed-forward ü_d = a_c (-u̇)/v(u) and a speed loop of gain k:
-    ü = ü_d + k (u̇_d - u̇), no faster than a_1 towards the ball; it meets the ball at v_c.
+    Along the path the relative speed follows u̇_d = -v(u) (`closing_speed`) with a speed loop
+    of gain k and, within _CURVE_BAND of the curve, its feed-forward ü_d = a_c (-u̇)/v(u):
+    ü = ü_d + k (u̇_d - u̇), speeding up towards the ball at a_1 at most (`closing_time`'s model);
+    it meets the ball at v_c. a_c well below the wheels' capacity along the path leaves the
+    loop room to correct.
     Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
     """
     v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m))
-    if -du < v - _CURVE_BAND:
-        ddu = -prm.closing_accel_m_s2
-    else:
-        ff = (prm.closing_decel_m_s2 * max(-du, 0.0) / v
-              if u > r_f + prm.closing_flat_m else 0.0)
-        ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
+    near = -du >= v - _CURVE_BAND
+    ff = (prm.closing_decel_m_s2 * max(-du, 0.0) / v
+          if near and u > r_f + prm.closing_flat_m else 0.0)
+    ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
     lam = prm.closing_lateral_pole_rad_s
     return ddu, -2.0 * lam * dw - lam * lam * w

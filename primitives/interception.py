@@ -915,7 +915,8 @@ class Interceptor:
 
     def _orient(self, robot: RobotState, ball: BallState, T: float,
                 target: OrientationReference | None = None,
-                turn_coupling: float | None = None) -> tuple[float, float]:
+                turn_coupling: float | None = None,
+                alpha_limit: float | None = None) -> tuple[float, float]:
         """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped.
 
         `target` replaces the bearing as the reference (mode "planned" while planning), and
@@ -932,13 +933,14 @@ class Interceptor:
         # Turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of (3.15)).
         speed = float(np.hypot(*robot.v))
         coupling = prm.turn_coupling_m_s2 if turn_coupling is None else turn_coupling
+        a_lim = self._alpha_limit if alpha_limit is None else alpha_limit
         rate = min(prm.bearing_rate_limit_rad_s, coupling / max(speed, _TINY))
         shaped, self._bearing = shape_bearing(
-            self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * self._alpha_limit,
+            self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * a_lim,
             rate, prm.bearing_gain_rad_s, T)
         alpha, self._orientation = orientation_torque(
             self._orientation, robot.theta, shaped, T, prm.orientation)
-        return float(np.clip(alpha, -self._alpha_limit, self._alpha_limit)), bearing
+        return float(np.clip(alpha, -a_lim, a_lim)), bearing
 
     def _ipng(self, robot: RobotState, ball: BallState, los: LineOfSight, alpha: float,
               T: float) -> tuple[Vector, float]:
@@ -1037,7 +1039,13 @@ class Interceptor:
                 self._bearing_filtered += k * wrap_angle(lam - self._bearing_filtered)
         target = OrientationReference(math.atan2(-d[1], -d[0]) if mode is M.PLANNED
                                       else (self._bearing_filtered or 0.0))
-        alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
+        turning = (mode is M.PLANNED
+                   and abs(wrap_angle(robot.theta - target.theta_r)) > pl.turn_first_rad)
+        share = pl.turn_share if turning else prm.angular_share
+        alpha, bearing = self._orient(
+            robot, ball, T, target,
+            pl.turn_first_coupling_m_s2 if turning else pl.turn_coupling_m_s2,
+            lim.angular_accel_for_share(share))
         heading_error = wrap_angle(robot.theta - bearing)
         if mode is M.CLOSING:
             if u <= r_f + pl.contact_tol_m:
@@ -1074,21 +1082,27 @@ class Interceptor:
 
         # A fixed share of the wheels for the plan, so that t* stays consistent from tick to
         # tick; α gets what the linear command leaves (linear priority, 3.4).
-        cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
+        cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - (
+            share if turning else pl.angular_reserve))
         cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
 
         def ball_path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return predict_ball(ball.p, ball.v, tau, prm.ball)
 
-        headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
+        theta_f = math.atan2(-d[1], -d[0])
+        headings = (np.array([robot.theta, theta_f]) if pl.box_for_present_heading
+                    else np.array([theta_f]))
         plan = plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
         self._target = plan.target
         a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
-        a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
-        w_lin = lim.linear_wheels(a)
-        alpha *= largest_fit(w_lin, lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
+        if turning:  # α first
+            a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
+        else:
+            a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
+            w_lin = lim.linear_wheels(a)
+            alpha *= largest_fit(w_lin, lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target))
 

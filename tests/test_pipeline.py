@@ -78,7 +78,7 @@ RECEIVERS = {
     "robot/blue/1/sensors/camera": ["blue/1/perception"],
     "robot/blue/1/pose": ["blue/1/perception", "blue/1/navigation", "recorder"],
     "robot/blue/1/percept": ["blue/1/navigation", "recorder"],
-    "robot/blue/1/command": ["blue/1/actuator", "recorder"],
+    "robot/blue/1/command": ["blue/1/actuator", "world", "recorder"],
     "robot/blue/1/wheels": ["world", "recorder"],
     "robot/blue/1/ack/localisation": ["blue/1/perception", "blue/1/navigation", "world"],
     "robot/blue/1/ack/navigation": ["blue/1/actuator", "world"],

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mermaid_lite.messages import Ack, Clock, End, RosterEntry, RunInfo, Wheels
+from mermaid_lite.messages import Ack, Clock, Command, End, RosterEntry, RunInfo, Wheels
 from mermaid_lite.process import Process, log
 from mermaid_lite.scenario import Setup
 from mermaid_lite.transport import ROBOT_NODES, RunAddress, robot_node_id
@@ -36,7 +36,8 @@ def run_info(setup: Setup, run_id: str, clock: str, seed: int) -> RunInfo:
     )
     return RunInfo(
         run_id=run_id, scenario=scenario.name, task=scenario.task, clock=clock, seed=seed,
-        duration_s=scenario.duration_s, timing=setup.timing, field=setup.field,
+        duration_s=scenario.duration_s, end_after_success_s=scenario.end_after_success_s,
+        timing=setup.timing, field=setup.field,
         robot=setup.robot, ball=setup.ball, noise=setup.noise, robots=[task_robot],
     )
 
@@ -94,6 +95,7 @@ class _WorldShell:
         self.acked: dict[str, int] = {}
         self.latency = _Latency()
         self.wall_s = 0.0
+        self.succeeded_at: float | None = None  # when the task robot's action first succeeded
         timing = info.timing
         self.every = {
             "odometry": timing.ticks(timing.odometry_period_s),
@@ -117,7 +119,12 @@ class _WorldShell:
         self.process.publish(keys.clock, Clock(tick=tick, t=world.t))
 
     def handle(self, key: str, message: object) -> None:
-        if isinstance(message, Ack):
+        if isinstance(message, Command):
+            task = self.info.robots[0]
+            if (message.status == "success" and self.succeeded_at is None
+                    and key == self.process.keys.robot(task.team, task.id, "command")):
+                self.succeeded_at = message.t
+        elif isinstance(message, Ack):
             node_id = self.process.keys.relative(key).removeprefix("robot/").replace("/ack/", "/")
             self.acked[node_id] = max(self.acked.get(node_id, -1), message.tick)
         elif isinstance(message, Wheels):
@@ -158,7 +165,7 @@ class _WorldShell:
         last_tick = round(self.info.duration_s / self.info.timing.tick_s)
         lockstep = self.info.clock == "lockstep"
         start = time.monotonic()
-        while self.world.tick < last_tick:
+        while self.world.tick < last_tick and not self._linger_over():
             self.publish_tick()
             if lockstep:
                 reason = self.wait_for_acks(expected)
@@ -175,7 +182,12 @@ class _WorldShell:
             self.apply_and_advance()
         self.process.publish(self.process.keys.truth, self.world.truth())
         self.wall_s = time.monotonic() - start
-        return "duration reached"
+        return "task achieved" if self._linger_over() else "duration reached"
+
+    def _linger_over(self) -> bool:
+        linger = self.info.end_after_success_s
+        return (linger is not None and self.succeeded_at is not None
+                and self.world.t >= self.succeeded_at + linger - 1e-9)
 
     def figures(self) -> dict[str, float]:
         wall = self.wall_s
@@ -200,6 +212,7 @@ def run_world(
         process.serve(process.keys.info, info)
         process.subscribe(process.keys.run("robot/*/*/wheels"), Wheels)
         process.subscribe(process.keys.run("robot/*/*/ack/*"), Ack)
+        process.subscribe(process.keys.run("robot/*/*/command"), Command)
         process.announce()
         log("world", f"run {address.run_id} on {address.endpoint}: waiting for robot processes")
         expected = shell.expected_nodes()
@@ -210,7 +223,7 @@ def run_world(
             reason, code = "missing " + ", ".join(sorted(missing)), 1
         else:
             reason = shell.run(expected)
-            code = 0 if reason in ("duration reached", "stopped") else 1
+            code = 0 if reason in ("duration reached", "task achieved", "stopped") else 1
         process.publish(process.keys.end, End(tick=world.tick, t=world.t, reason=reason))
         process.publish_status(world.t, final=True, figures=shell.figures())
         log("world", f"end at t = {world.t:.2f} s: {reason}")
