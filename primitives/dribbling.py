@@ -97,6 +97,7 @@ _NEGLIGIBLE_RAD_S2 = 1e-12  # a wheel acceleration this small does not bound a s
 # f measures a direction only when ‖f‖ exceeds this many σ_f: below it atan2(f) is spread over
 # more than ±0.5 rad, no longer a Gaussian measurement of the direction (`filter_direction`).
 DIRECTION_SIGNIFICANCE = 2.0
+STANDOFF_SIGMAS = 2.0  # gap to the ball while not pushing, in σ of the distance (`coast_standoff`)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -205,12 +206,16 @@ class DribbleParams:
     direction_force_n: f sets the direction θ_f only when ‖f‖ exceeds this (N); a smaller f
     (a ball coasting on its friction as planned) keeps the robot where it is, behind the ball.
     Above it, θ_f is filtered (`DirectionFilter`): a small f's direction is mostly noise.
+    wheel_accel_share: the share of α^a_MAX the command may use (4.53)-(4.56). The orbit's start
+    holds the rear wheel at the limit for ~0.2 s; each time the command leaves it, the wheel
+    servos overshoot the driver's ramp (measured up to 23.3 rad/s² applied on 22 commanded):
+    0.9 leaves them that.
     """
 
     design: DribbleDesign = DribbleDesign()
     lambda_max_rad_s: float = 1.0
     force_threshold_rad: float = math.radians(15.0)
-    possession_tolerance_m: float = 0.015
+    possession_tolerance_m: float = 0.01
     recovery_distance_rad_s: float = 4.0
     recovery_bearing_rad_s: float = 4.0
     recovery_accel_max_m_s2: float = 1.0
@@ -223,6 +228,7 @@ class DribbleParams:
     friction_speed_m_s: float = 0.01
     goal_tolerance_m: float = 0.05
     direction_force_n: float = 0.01
+    wheel_accel_share: float = 0.9
 
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
@@ -233,6 +239,8 @@ class DribbleParams:
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
             raise ValueError("force_threshold_rad must be below pi")
+        if not 0.0 < self.wheel_accel_share <= 1.0:
+            raise ValueError(f"wheel_accel_share must be in (0, 1], got {self.wheel_accel_share!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -625,7 +633,8 @@ class ControlInputs:
     q, q_dot: (x, y, θ) and its rate in the ball-centred frame; v_r: the robot's velocity (m/s,
     world); a_b: the ball's acceleration q̈_b (m/s², world) when left alone or pushed by f;
     theta_ddot_r: θ̈_r (rad/s²) from the orientation law; push_n: the magnitude of f_F (N), 0
-    with the gate of (4.50) closed.
+    with the gate of (4.50) closed; standoff_m: how far beyond R_f the recovery holds the robot
+    (m): 0 while pushing, `coast_standoff` otherwise.
     """
 
     q: Vector
@@ -634,6 +643,7 @@ class ControlInputs:
     a_b: Vector
     theta_ddot_r: float
     push_n: float
+    standoff_m: float = 0.0
 
 
 def _to_robot_frame(theta: float, q_ddot: Vector) -> Vector:
@@ -698,7 +708,7 @@ def control_parts(
     # (4.51): R⁻¹ E⁻¹ [0, a_rS, 0]ᵀ lies along the first row of E_F; α_θS acts on θ alone.
     err = constraint_errors(q, q_dot, R_f)
     lam_r, lam_t = recovery_poles(params, R_f)
-    a_rS = -(lam_r**2 * err.distance_m + 2.0 * lam_r * err.distance_rate_m_s)
+    a_rS = -(lam_r**2 * (err.distance_m - inputs.standoff_m) + 2.0 * lam_r * err.distance_rate_m_s)
     a_rS = float(np.clip(a_rS, -params.recovery_accel_max_m_s2, params.recovery_accel_max_m_s2))
     alpha_tS = -(lam_t**2 * err.bearing_rad + 2.0 * lam_t * err.bearing_rate_rad_s)
     a_S = _to_robot_frame(theta, E_F[0] * a_rS)
@@ -711,6 +721,22 @@ def control_parts(
     # (4.47)-(4.48): f_F = [-F, 0]ᵀ, along the normal of (4.29), towards the ball (ERRATA 7).
     a_F = _to_robot_frame(theta, E_F.T @ np.array([-inputs.push_n, 0.0]) / m_b)
     return ControlParts(a_PN, a_S, a_PD, a_F)
+
+
+def coast_standoff(params: DribbleParams, v_b: Vector) -> float:
+    """The gap (m) the recovery keeps to a coasting ball: STANDOFF_SIGMAS σ_distance.
+
+    (4.29) holds the robot at R_f, but the face can only push: held at the contact with a
+    noisy distance, every time the robot is measured too far it closes in and pushes the ball
+    on, every time too close it backs off and the ball rolls free. The noise is rectified into a
+    push: in the pipeline a coasting ball decelerated at 0.11-0.12 m/s² instead of its C_rr g =
+    0.147 m/s², so the push-only plans overshot the goal and the robot went round the ball to
+    brake it. Holding a gap of a few σ while the gate is closed lets the ball coast as planned.
+    A ball at rest (slower than DIRECTION_SIGNIFICANCE σ_v) is not coasting: none is kept (the
+    orbit round it keeps the ball between the flippers, with margin).
+    """
+    rolling = float(np.linalg.norm(v_b)) > DIRECTION_SIGNIFICANCE * params.noise.ball_velocity_m_s
+    return STANDOFF_SIGMAS * params.noise.distance_m if rolling else 0.0
 
 
 def push_enabled(
@@ -950,13 +976,15 @@ class Dribbler:
             push_n = max(F_push - (1.0 - w) * ball.rolling_resistance * ball.mass_kg * G, 0.0)
         else:
             a_b, push_n = ball_acceleration_estimate(v_b, ball, T), 0.0
-        parts = control_parts(ControlInputs(q, q_dot, vel[:2], a_b, theta_ddot, push_n),
+        standoff = 0.0 if push else coast_standoff(p, v_b)
+        parts = control_parts(ControlInputs(q, q_dot, vel[:2], a_b, theta_ddot, push_n, standoff),
                               self._R_f, ball.mass_kg, p)
 
         # Actuator limits (4.53)-(4.56).
         v_R = B(theta).T @ vel[:2]
         phi_dot = self._J @ np.array([v_R[0], v_R[1], omega]) / rob.wheel_radius_m
-        lo, hi = wheel_bounds(phi_dot, T, rob.max_wheel_accel_rad_s2, rob.max_wheel_speed_rad_s)
+        lo, hi = wheel_bounds(phi_dot, T, p.wheel_accel_share * rob.max_wheel_accel_rad_s2,
+                              rob.max_wheel_speed_rad_s)
         limited = limit_to_wheels(parts, self._J, rob.wheel_radius_m, lo, hi)
         return DribbleCommand(
             acceleration=limited.a_C, force=f, theta_f=theta_f, pushing=push,

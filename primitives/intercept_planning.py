@@ -246,7 +246,8 @@ def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
     Slower (s0 < v(u)): the closing speeds up at a_1 (default a_c) until it meets the curve,
     where s0² + 2 a_1 (u - u_m) equals v(u_m)² = v_c² + 2 a_c (u_m - R_f - δ), at s_m = v(u_m);
     then it follows the curve: (s_m - s0)/a_1 + (s_m - v_c)/a_c. Then δ/v_c on the flat end.
-    Within it: the gap at the mean of s0 and v_c (s0 ≤ v_c). Faster than the curve: inf.
+    Within it (s0 ≤ v_c): speeding up at a_1 to v_c, then at v_c (or meeting the ball while
+    still speeding up). Faster than the curve: inf.
     """
     uu = np.asarray(u, dtype=np.float64)
     v = closing_speed(uu, r_f, v_c, a_c, flat_m)
@@ -258,7 +259,11 @@ def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
     s_m = closing_speed(np.maximum(u_m, r_f), r_f, v_c, a_c)
     t_curve = (s_m - s0) / a1 + (s_m - v_c) / a_c + flat / v_c
     inside = uu < r_f + flat
-    t_inside = np.maximum(uu - r_f, 0.0) / np.maximum(0.5 * (s0 + v_c), _TINY)
+    gap = np.maximum(uu - r_f, 0.0)
+    s_in = np.minimum(s0, v_c)
+    ramp = (v_c * v_c - s_in * s_in) / (2.0 * a1)  # distance to reach v_c at a_1
+    t_ramp_all = (np.sqrt(s_in * s_in + 2.0 * a1 * gap) - s_in) / a1  # meets it ramping
+    t_inside = np.where(gap <= ramp, t_ramp_all, (v_c - s_in) / a1 + (gap - ramp) / v_c)
     t = np.where(inside, t_inside, t_curve)
     return np.asarray(np.where(s0 <= v + 1e-9, t, np.inf))
 
@@ -335,7 +340,7 @@ class PlanningParams:
     switch_bonus_s: float = 0.1
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
-    closing_flat_m: float = 0.05
+    closing_flat_m: float = 0.03
     closing_entry_m: float = 0.65
     box_for_present_heading: bool = True
     turn_first_rad: float = math.inf
