@@ -5,7 +5,9 @@ Entity layout (timeline `sim_time`, seconds):
 - `world/robots/<team>_<id>` footprint and heading, `world/ball`, `world/obstacles`: ground truth;
 - `world/trails/<name>`: one new segment per 50 ms (shown with an unbounded time range);
 - `estimate/<team>_<id>/...`: what the robot believes (localisation pose, perceived ball);
-- `plots/<team>_<id>/...`: wheel speeds (applied and set-point), commands, control period.
+- `estimate/<team>_<id>/markers`: points navigation names (goal, interception point, ...);
+- `plots/<team>_<id>/...`: wheel speeds (applied and set-point), commands, control period, and
+  the primitive (mode) in use as a state timeline.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ BALL_COLOUR = (255, 120, 0)
 OBSTACLE_COLOUR = (30, 30, 30)
 LINE_COLOUR = (255, 255, 255)
 ESTIMATE_COLOUR = (220, 0, 220)
+MARKER_COLOUR = (255, 60, 60)
 FIELD_GREEN = (20, 110, 40)
 
 
@@ -91,6 +94,7 @@ def blueprint(info: RunInfo) -> rrb.Blueprint:
             rrb.TimeSeriesView(name=f"{name} wheel speeds (rad/s)", origin=f"plots/{name}/wheels"),
             rrb.TimeSeriesView(name=f"{name} command", origin=f"plots/{name}/command"),
             rrb.TimeSeriesView(name=f"{name} control period (ms)", origin=f"plots/{name}/period"),
+            rrb.StateTimelineView(name=f"{name} primitive in use", origin=f"plots/{name}/mode"),
         ]
     return rrb.Blueprint(rrb.Horizontal(field_view, rrb.Vertical(*plots), column_shares=[3, 2]),
                          collapse_panels=True)
@@ -108,6 +112,7 @@ class RerunSink:
         self.stream.set_sinks(*sinks, default_blueprint=blueprint(info))
         self._last: dict[str, tuple[float, float]] = {}
         self._logged_at: dict[str, float] = {}
+        self._modes: dict[str, str] = {}
         self._log_static()
 
     def _log_static(self) -> None:
@@ -189,6 +194,13 @@ class RerunSink:
         name = robot_name(team, robot_id)
         self.stream.log(f"plots/{name}/command/{message.kind}", rr.Scalars(message.value))
         self.stream.log(f"plots/{name}/period/T", rr.Scalars(1e3 * message.period_s))
+        if self._modes.get(name) != message.primitive:
+            self._modes[name] = message.primitive
+            self.stream.log(f"plots/{name}/mode", rr.StateChange(state=message.primitive))
+        if message.markers:
+            self.stream.log(f"estimate/{name}/markers", rr.Points2D(
+                list(message.markers.values()), labels=list(message.markers), radii=0.06,
+                colors=MARKER_COLOUR, show_labels=True))
 
     def wheels(self, team: str, robot_id: int, message: Wheels) -> None:
         self._at(message.t)

@@ -18,10 +18,11 @@ the robot's x axis n, than R_f (the face pushes it; it cannot pull). Without it 
 is wrong for a pushed ball (f != 0 along n): a ball pushed at a few mm/s was held at rest, its
 estimate left ~2 cm behind the ball by the camera's small gain, and a robot keeping the ball
 at R_f backed away from it. So (`_predict_held`): the ball rolls freely as above; if that puts it
-behind the face (gap < 0: the face caught it during dt), it is placed on the face, and its
-velocity along n is at least that of the face, v_c . n (v_c: the chassis point at the ball's
-centre, from the robot's pose and velocity, noise CONTACT_SIGMA_M_S; the face's position noise
-FACE_SIGMA_M). A ball faster than the face rolls ahead on its friction. Across n the ball keeps
+behind the face (gap < 0: the face caught it during dt), it is placed on the face (noise
+FACE_SIGMA_M); and while it is at the face within TOUCH_SIGMAS of its uncertainty, its velocity
+along n is at least that of the face, v_c . n (v_c: the chassis point at the ball's centre,
+from the robot's pose and velocity, noise CONTACT_SIGMA_M_S). A ball faster than the face, or
+clearly ahead of it, rolls on by itself on its friction. Across n the ball keeps
 its own model: the flippers are a guard, not a grip (section 4.3.3). Near the face what counts
 is where the ball is relative to the robot's estimated pose (the robot keeps it at R_f), and
 the localisation error is not white: it wanders with a correlation time of about
@@ -78,6 +79,7 @@ HOLD_MARGIN_SIGMAS = 3.0
 CONTACT_SIGMA_M_S = 0.02  # m/s: odometry's velocity error (~7 mm/s) plus the contact's play
 FACE_SIGMA_M = 0.003  # m: where the ball's centre sits against the face (compliance, geometry)
 LOCALISATION_CORRELATION_S = 0.25  # s: the pose error's correlation time (0.44 after 0.2 s)
+TOUCH_SIGMAS = 2.0  # a ball estimated within this many sigma ahead of the face touches it
 
 H_POSITION = np.eye(2, 4)  # the camera observes the position of [p, v]
 
@@ -281,7 +283,7 @@ class BallEstimator:
         x_next, F = roll(x, dt, self._deceleration)
         Q = constant_velocity(dt, BALL_ACCEL_SIGMA)[1]
         if contact is not None:
-            x_next, F, Q = _predict_held(x, x_next, F, Q, dt, contact)
+            x_next, F, Q = _predict_held(x_next, F, Q, P, dt, contact)
         if kicked:
             G = np.vstack([dt * np.eye(2), np.eye(2)])  # a velocity impulse, carried over dt
             Q = Q + KICK_SIGMA_M_S**2 * G @ G.T
@@ -320,14 +322,17 @@ class BallEstimator:
         self._t = t
 
 
-def _predict_held(x: Array, rolled: Array, F: Array, Q: Array, dt: float, contact: Contact
+def _predict_held(rolled: Array, F: Array, Q: Array, P: Array, dt: float, contact: Contact
                   ) -> tuple[Array, Array, Array]:
     """The free roll (`roll`: state, Jacobian, process noise) with the front face's constraint.
 
-    The pose's position error adds to the position's process noise (module docstring). gap = (p - p_r) . n - R_f of the rolled ball. gap >= 0: the face did not reach it. gap < 0:
-    the face caught it: its position along n is the face's (it no longer depends on the prior;
-    noise FACE_SIGMA_M) and, unless it was faster, so is its velocity along n (v_c . n, noise
-    CONTACT_SIGMA_M_S); M = n n^T projects on what the face sets.
+    The pose's position error adds to the position's process noise (module docstring). gap =
+    (p - p_r) . n - R_f of the rolled ball, with sigma s along n. gap < 0: the face caught the
+    ball during dt: its position along n is the face's (it no longer depends on the prior;
+    noise FACE_SIGMA_M). gap < TOUCH_SIGMAS s: it is at the face as far as can be told, and
+    unless it rolls faster along n than the face moves it moves with it, v . n = v_c . n (noise
+    CONTACT_SIGMA_M_S; a ball kept rolling freely while the estimate sat a few mm ahead of the
+    face fell behind a pushed ball's speed). M = n n^T projects on what the face sets.
     """
     # The localisation error's share of the apparent position over dt (Gauss-Markov).
     wander = contact.pose_sigma_m**2 * -math.expm1(-2.0 * dt / LOCALISATION_CORRELATION_S)
@@ -335,21 +340,27 @@ def _predict_held(x: Array, rolled: Array, F: Array, Q: Array, dt: float, contac
     Q[0:2, 0:2] += wander * np.eye(2)
     n = contact.normal
     gap = float((rolled[0:2] - contact.position) @ n) - contact.reach
-    if gap >= 0.0:
+    P_rolled = F @ P @ F.T + Q
+    spread = math.sqrt(max(float(n @ P_rolled[0:2, 0:2] @ n), 0.0))
+    caught = gap < 0.0
+    pushed = (gap < TOUCH_SIGMAS * spread
+              and float((contact.v_c - rolled[2:4]) @ n) >= 0.0)
+    if not (caught or pushed):
         return rolled, F, Q
     M = np.outer(n, n)
     free = np.eye(2) - M
-    pushed = float((contact.v_c - rolled[2:4]) @ n) >= 0.0
     x_new = rolled.copy()
-    x_new[0:2] -= gap * n
+    keep = np.eye(4)  # the rows the face leaves to the free roll
+    if caught:
+        x_new[0:2] -= gap * n
+        keep[0:2, 0:2] = free
     if pushed:
         x_new[2:4] = free @ rolled[2:4] + M @ contact.v_c
-    keep = np.kron(np.eye(2), free)  # the rows the face leaves to the free roll
-    if not pushed:
-        keep[2:4, 2:4] = np.eye(2)
+        keep[2:4, 2:4] = free
     F_held = keep @ F
     Q_held = keep @ Q @ keep.T
-    Q_held[0:2, 0:2] += FACE_SIGMA_M**2 * M
+    if caught:
+        Q_held[0:2, 0:2] += FACE_SIGMA_M**2 * M
     if pushed:
         Q_held[2:4, 2:4] += CONTACT_SIGMA_M_S**2 * M
     return x_new, F_held, Q_held

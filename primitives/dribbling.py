@@ -2,8 +2,9 @@
 
 State (`Dribbler`): the object controller's pole λ (rad/s), the orbit reference (θ_ref in rad,
 ω_ref in rad/s) that the orientation law follows, the torque law's e_{n-1}
-(`TorqueOrientationState`), the last force direction θ_f (rad, world; kept while the required
-force is too small to have one) and whether the ball has arrived.
+(`TorqueOrientationState`), the force direction θ_f (rad, world) with its variance
+(`DirectionFilter`; kept while the required force is too small to have one), whether the gate
+(4.50) was open and whether the ball has arrived.
 Inputs per step: the robot's pose (x, y, θ) (m, m, rad, world) and velocity (ẋ, ẏ, ω) (m/s
 world, rad/s); the ball's position p_b (m) and velocity v_b (m/s), world, from perception; the
 ball's goal p_g (m, world); the measured sample period T (s).
@@ -31,7 +32,8 @@ whose worst case over the ball's heading is |v_b| + |ω| h, h = max_i |L - R_f c
 on the OmniSocRob: the rear wheel). The acceleration command a = d(v^R)/dt is
     a = Bᵀ (v̇_b - ω J₂ v_b) + (0, -R_f ω̇),   J₂ = [[0, -1], [1, 0]]
 (the orbit's centripetal R_f ω² is absorbed by the rotating frame: orbiting a ball at rest takes
-constant wheel speeds), so r |φ̈_i| ≤ |v̇_b| + ω |v_b| + |ω̇| h. Requiring the robot to turn around
+constant wheel speeds, though the wheels must still push the chassis round: `traction_rate`),
+so r |φ̈_i| ≤ |v̇_b| + ω |v_b| + |ω̇| h. Requiring the robot to turn around
 the ball at ω_turn, with ω̇ up to α_turn, while the ball moves at v_max and accelerates at a_max,
 within a fraction μ of the wheel limits:
     v_max = min(μ r ω^a_MAX - ω_turn h,  (μ r α^a_MAX - α_turn h - a_max) / ω_turn),
@@ -55,21 +57,39 @@ Robot controller, in the ball-centred frame q = (x, y, θ) = (p_r - p_b, θ_r):
   with α = sqrt(x² + y²), β = sqrt((1 + α²)/α²) (ERRATA 5), complement E_P (4.34);
 - a_PN, constraint keeping: centripetal term a_rF = [(ẋ² + ẏ²)/α, 0]ᵀ (4.40, ERRATA 6), the
   ball's acceleration q̈_b and the rotating-frame term (4.44), (4.53);
-- a_S, recovery (4.51): critically damped PDs, a_rS on α - R_f and α_θS on c_2;
+- a_S, recovery (4.51): critically damped PDs, a_rS on α - R_f and α_θS on c_2; while the ball
+  coasts (gate closed, ball rolling) a_rS holds a small gap instead (`coast_standoff`);
 - a_PD, the orbit (4.54): θ̈_r along E_P from the torque law (3.43) following a reference that
-  turns towards θ_f within the orbit rate and acceleration the wheels leave free (`orbit_step`);
+  turns towards θ_f within the orbit rate and acceleration the wheels leave free (`orbit_step`,
+  `orbit_limits`);
 - a_F, the push (4.47)-(4.48), f_F = [-F, 0]ᵀ, gated by T_f (4.50, ERRATA 7: τ_F is f_F): only
   while the heading and the robot's bearing to the ball are both within T_f of θ_f (the robot is
-  behind the ball w.r.t. f) and the distance is within the possession tolerance.
+  behind the ball w.r.t. f) and the distance is within the possession tolerance, with
+  hysteresis (`push_enabled`).
 Actuator limits (4.53)-(4.56): a_N = a_PN + a_S is applied whole; a_PD and then a_F get the
-largest factors in [0, 1] that keep every wheel within α^a_MAX and, over the coming T, within
-ω^a_MAX. So only the push is scaled unless the orbit itself does not fit.
+largest factors in [0, 1] that keep every wheel within a share of α^a_MAX and, over the coming
+T, within ω^a_MAX. So only the push is scaled unless the orbit itself does not fit.
+
+Measured inputs. In the pipeline the robot's pose and the ball come from estimators whose noise
+(`MeasurementNoise`, measured there) the printed design does not meet; where it did harm:
+- θ_f = atan2(f) of a small f is noise (tenths of a radian at 25 Hz near the goal): a scalar
+  Kalman filter on θ_f weighs each f by its size against the force's noise, and an f below two
+  of its σ sets neither a direction nor a push (`DirectionFilter`, DIRECTION_SIGNIFICANCE);
+- the gate flickered about its thresholds: hysteresis of a few σ (`push_enabled`);
+- the front face can only push, so a robot held at R_f by a noisy PD pushes the ball on at
+  every excursion and lets it go at the others: the coasting ball decelerated at 0.11 m/s², not
+  C_rr g, and overshot the push-only plans (`coast_standoff`);
+- the wheel servos lag under the orbit's centripetal load and overshoot saturated ramps
+  (`traction_rate`, `wheel_accel_share`);
+- a ball rolling in to stop within the goal tolerance has arrived (`rest_point`): the PD would
+  otherwise ask to brake it, which takes going round it.
 
 Deviations from the printed text (reasons at the code): E_P q̈ = αβ θ̈_r, not (1/αβ) θ̈_r,
 in (4.41)-(4.44); E_F's second row uses α² where (4.32) prints R_f²; F of (4.47) is the part of
 f along the push direction (never a pull) rather than ‖f‖; (4.55)-(4.56) give one K_τ to
 a_PD + a_F, here a_PD has priority; the torque law follows a profiled reference, not θ_f itself;
-λ is placed every step; no force is asked for within the goal tolerance.
+λ is placed every step; no force is asked for within the goal tolerance; θ_f is filtered; (4.50)
+has hysteresis; (4.51) keeps a gap to a coasting ball; the orbit also respects traction.
 """
 
 from __future__ import annotations
@@ -148,29 +168,26 @@ class MeasurementNoise:
     """Standard deviations (per axis) of what the dribbler is fed, from perception/localisation.
 
     ball_position_m, ball_velocity_m_s: the ball's estimate (m, m/s, world); distance_m,
-    bearing_rad, distance_rate_m_s, bearing_rate_rad_s: the constraint errors of (4.29)-(4.30)
-    and their rates computed from it and the robot's pose (m, rad, m/s, rad/s). All zero: exact
-    measurements. The defaults were measured in the MuJoCo pipeline (Table 5, six seeds,
-    estimate minus truth while dribbling): the ball's velocity 0.016-0.024 m/s, the distance
-    4-6 mm, the bearing 0.022-0.025 rad, their rates 0.02 m/s and 0.04-0.07 rad/s.
+    bearing_rad: the constraint errors of (4.29)-(4.30) computed from it and the robot's pose
+    (m, rad). All zero: exact measurements (`EXACT`). The defaults were measured in the MuJoCo
+    pipeline (Table 5, six seeds, estimate minus truth while dribbling): the ball's position
+    about 1 cm (the localisation's error), its velocity 0.016-0.024 m/s, the distance 4-6 mm,
+    the bearing 0.022-0.025 rad; all correlated over 2-3 frames.
     """
 
     ball_position_m: float = 0.01
     ball_velocity_m_s: float = 0.02
     distance_m: float = 0.005
     bearing_rad: float = 0.022
-    distance_rate_m_s: float = 0.02
-    bearing_rate_rad_s: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("ball_position_m", "ball_velocity_m_s", "distance_m", "bearing_rad",
-                     "distance_rate_m_s", "bearing_rate_rad_s"):
+        for name in ("ball_position_m", "ball_velocity_m_s", "distance_m", "bearing_rad"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
 
 
-EXACT = MeasurementNoise(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+EXACT = MeasurementNoise(0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -180,17 +197,18 @@ class DribbleParams:
     design: the admissible ball motion (`DribbleDesign`).
     lambda_max_rad_s: the object controller's fastest pole (rad/s).
     force_threshold_rad: T_f of (4.50) (rad).
-    possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m): 3 σ of
+    possession_tolerance_m: pushing also needs |‖p_r - p_b‖ - R_f| within this (m): 2 σ of
     the distance's measurement noise, so that the push starts with the ball against the face
     (at 5 cm it started with the robot still 2 cm short of the ball after the orbit).
-    recovery_distance_rad_s, recovery_bearing_rad_s: the fastest double poles (rad/s) of the
-    recovery PDs on ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS|
-    (m/s²). The poles used are the largest up to these whose response to the measurement noise
-    stays within recovery_noise_m_s2 (RMS, m/s²; for c_2 at the ball, /R_f in rad/s²):
-    `recovery_poles`. Half the ball's friction deceleration C_rr g = 0.147 m/s² by default, so
-    that noise pushes the ball on or holds it back less than its own friction does.
-    noise: `MeasurementNoise` of the inputs; it sets the recovery poles and how much a force of
-    a given size says about its direction (`DirectionFilter`).
+    recovery_distance_rad_s, recovery_bearing_rad_s: double poles (rad/s) of the recovery PDs on
+    ‖p_r - p_b‖ - R_f and on c_2 (4.51); recovery_accel_max_m_s2 bounds |a_rS| (m/s²). With the
+    pipeline's noise (`MeasurementNoise`) the PDs at 4 rad/s turn it into 0.13 m/s² and
+    0.6 rad/s² RMS; poles chosen to keep that within C_rr g / 2 (1.7 and 2.1 rad/s) let the
+    robot drift up to 7.5 cm from the ball while orbiting it (its wheels slip and its servos lag
+    under the centripetal load) and lost the ball in 4 runs of 6. The noise is dealt with where
+    it does harm instead: the gap kept while coasting, the gate's hysteresis, θ_f's filter.
+    noise: `MeasurementNoise` of the inputs: how much a force of a given size says about its
+    direction (`DirectionFilter`), the coasting gap (`coast_standoff`), the gate's hysteresis.
     orbit_pole_rad_s: the double pole (rad/s) of the orbit reference's approach to θ_f for small
     errors (`orbit_step`); its rate and acceleration limits come from the wheel budget.
     orientation: the torque law (3.43) giving θ̈_r (z-plane poles, section 3.3.2), with α_r
@@ -219,7 +237,6 @@ class DribbleParams:
     recovery_distance_rad_s: float = 4.0
     recovery_bearing_rad_s: float = 4.0
     recovery_accel_max_m_s2: float = 1.0
-    recovery_noise_m_s2: float = 10.0
     noise: MeasurementNoise = MeasurementNoise()
     orbit_pole_rad_s: float = 4.0
     orientation: TorqueOrientationParams = field(
@@ -233,8 +250,7 @@ class DribbleParams:
     def __post_init__(self) -> None:
         for name in ("lambda_max_rad_s", "force_threshold_rad", "possession_tolerance_m",
                      "recovery_distance_rad_s", "recovery_bearing_rad_s",
-                     "recovery_accel_max_m_s2", "recovery_noise_m_s2", "orbit_pole_rad_s",
-                     "friction_speed_m_s",
+                     "recovery_accel_max_m_s2", "orbit_pole_rad_s", "friction_speed_m_s",
                      "goal_tolerance_m", "direction_force_n"):
             _check_positive(name, getattr(self, name))
         if self.force_threshold_rad >= math.pi:
@@ -486,7 +502,10 @@ def friction_estimate(v_b: Vector, push_dir: Vector, ball: BallConfig, v_eps: fl
 
 
 def rest_point(p_b: Vector, v_b: Vector, brake: float) -> Vector:
-    """Where the ball comes to rest (m, world) rolling on its friction: p_b + v_b |v_b| / (2 C_rr g)."""
+    """Where the ball comes to rest (m, world) rolling on its friction (brake = C_rr g, m/s²).
+
+    p_b + v_b |v_b| / (2 C_rr g): (4.1)-(4.2) with f = 0 integrated until the ball stops.
+    """
     return np.asarray(p_b + v_b * float(np.linalg.norm(v_b)) / (2.0 * brake))
 
 
@@ -544,13 +563,15 @@ def filter_direction(
     """One step of `DirectionFilter`: predict over T, update with atan2(f) if ‖f‖ exceeds both
     min_force and DIRECTION_SIGNIFICANCE σ_f (a force that small is coasting, or noise).
 
-    With no filter yet, θ_f starts at atan2(f) (at the heading θ if f = 0).
+    With no filter yet, θ_f starts at atan2(f) (at the heading θ if f has no direction).
     """
     F = float(np.linalg.norm(f))
     r = (sigma_f / F) ** 2 if F > 0.0 else math.inf
     min_force = max(min_force, DIRECTION_SIGNIFICANCE * sigma_f)
-    if prev is None:
-        return DirectionFilter(math.atan2(f[1], f[0]) if F > 0.0 else theta, min(r, math.pi**2))
+    if prev is None:  # the first direction: f's if it has one, else the heading, unknown
+        if F > min_force:
+            return DirectionFilter(math.atan2(f[1], f[0]), min(r, math.pi**2))
+        return DirectionFilter(theta, math.pi**2)
     P = prev.P + (turn_rate * T) ** 2
     if not F > min_force:
         return DirectionFilter(prev.theta, min(P, math.pi**2))
@@ -654,38 +675,6 @@ def _to_robot_frame(theta: float, q_ddot: Vector) -> Vector:
     return out
 
 
-def noise_limited_pole(lam_max: float, sigma_e: float, sigma_rate: float, budget: float
-                       ) -> float:
-    """The largest double pole λ ≤ lam_max (rad/s) of a PD whose noise stays within `budget`.
-
-    A PD -(λ² e + 2λ ė) fed e and ė with independent noise of standard deviations sigma_e and
-    sigma_rate outputs noise of RMS sqrt(λ⁴ σ_e² + 4 λ² σ_ė²); equal to the budget where
-    λ² = (-4 σ_ė² + sqrt(16 σ_ė⁴ + 4 σ_e² budget²)) / (2 σ_e²).
-    """
-    if sigma_e == 0.0:
-        lam = budget / (2.0 * sigma_rate) if sigma_rate > 0.0 else math.inf
-    else:
-        lam2 = (-4.0 * sigma_rate**2 + math.sqrt(16.0 * sigma_rate**4
-                                                  + 4.0 * sigma_e**2 * budget**2)) / (
-            2.0 * sigma_e**2)
-        lam = math.sqrt(lam2)
-    return min(lam_max, lam)
-
-
-def recovery_poles(params: DribbleParams, R_f: float) -> tuple[float, float]:
-    """(λ_r, λ_θ) (rad/s) of (4.51): the fastest within the noise budget (`DribbleParams`).
-
-    With the default noise: 1.8 rad/s on the distance, 2.2 rad/s on the bearing (at λ = 4 the
-    noise alone gave 0.24 m/s² and 0.75 rad/s² RMS in the pipeline).
-    """
-    n = params.noise
-    lam_r = noise_limited_pole(params.recovery_distance_rad_s, n.distance_m,
-                               n.distance_rate_m_s, params.recovery_noise_m_s2)
-    lam_t = noise_limited_pole(params.recovery_bearing_rad_s, n.bearing_rad,
-                               n.bearing_rate_rad_s, params.recovery_noise_m_s2 / R_f)
-    return lam_r, lam_t
-
-
 def control_parts(
     inputs: ControlInputs, R_f: float, m_b: float, params: DribbleParams
 ) -> ControlParts:
@@ -707,7 +696,7 @@ def control_parts(
 
     # (4.51): R⁻¹ E⁻¹ [0, a_rS, 0]ᵀ lies along the first row of E_F; α_θS acts on θ alone.
     err = constraint_errors(q, q_dot, R_f)
-    lam_r, lam_t = recovery_poles(params, R_f)
+    lam_r, lam_t = params.recovery_distance_rad_s, params.recovery_bearing_rad_s
     a_rS = -(lam_r**2 * (err.distance_m - inputs.standoff_m) + 2.0 * lam_r * err.distance_rate_m_s)
     a_rS = float(np.clip(a_rS, -params.recovery_accel_max_m_s2, params.recovery_accel_max_m_s2))
     alpha_tS = -(lam_t**2 * err.bearing_rad + 2.0 * lam_t * err.bearing_rate_rad_s)

@@ -8,20 +8,22 @@ the ball is found, and the first step of that time-optimal profile is what the c
 Re-planning every cycle absorbs prediction errors and bounces.
 
 State: none (pure functions; `Interceptor` holds what persists).
-Inputs: the robot velocity ṗ_r (m/s, world); targets as functions of the meeting time T (s):
-displacement X(T) = p_target(T) - p_r (m) and velocity ṗ_target(T) (m/s), both in the plan axes
-e_1, e_2 (world unit vectors); the wheel image of those axes at the robot's orientation.
-Outputs: `Rendezvous`: t* (s) per target, the per-axis acceleration bounds A_k (m/s²) of the
-time-optimal profile, the sign of its first phase and its peak (or cruise) speed (m/s); positions
-along the profile (`profile_position`); the closing curve of the final approach.
-Parameters: the wheel capacities (m/s², m/s) the caller derives from `WheelLimits` with margins;
-the grid of candidate meeting times.
+Inputs: the robot's position p_r (m), velocity ṗ_r (m/s) and orientation θ (rad), world frame;
+the ball's predicted path p_b(τ), ṗ_b(τ) (m, m/s) and its direction of motion d; the measured
+period T (s). Lower down: targets as functions of the meeting time, displacement and velocity in
+plan axes e_1, e_2 (world unit vectors); relative states along the ball's path (u, w in m, u̇, ẇ
+in m/s).
+Outputs: `ApproachPlan` (the first step's world acceleration, m/s², t* and the planned time to
+contact, s, the target); `Rendezvous` (t* per target, the per-axis bounds A_k, m/s², the first
+phase's sign, the peak or cruise speed, m/s); the closing law's relative acceleration (m/s²).
+Parameters: `PlanningParams`; the wheel capacities (rim m/s², m/s) the caller derives from
+`WheelLimits` with its margins; the grid of candidate meeting times (s).
 
 Method. Along one axis a double integrator that must go from (0, v0) to (X, v1) in exactly T with
 the least bound |ẍ| ≤ A moves bang-bang: ±A, then ∓A (`bang_bang_1d`, closed form), or, if that
 profile would exceed the speed bound V, ±A to ±V, cruise, ∓A (the least such A, also closed
-form). Two axes share the wheels: with the chassis' wheel directions D_i (rows of J_v Bᵀ(θ)/r
-scaled by r), a box ±A_1 e_1 ± A_2 e_2 of world accelerations needs
+form). Two axes share the wheels: with D = J_v Bᵀ(θ) (the rim acceleration of each wheel per
+m/s² of world acceleration, the Ḃ v of (3.15) aside), a box ±A_1 e_1 ± A_2 e_2 of them needs
 max_i |D_i·e_1| A_1 + |D_i·e_2| A_2 ≤ r α (3.56): a hexagon for three wheels, not a disc (2.54
 m/s² along the robot's x axis, 2.2 across a wheel's rolling direction). The same holds for the
 speeds with ω^a_MAX. t* is the first T of a grid at which both bounds hold, refined on a finer
@@ -30,6 +32,15 @@ axes: both axes end together, each with the least acceleration it needs, so the 
 boundary of the wheel capacity). Feasibility need not be monotone in T for a moving target
 (a ball coming at the robot can be met early, or only much later), so the first feasible grid
 time is taken, not a bisection over all T.
+
+The approach (`plan_approach`). The targets are states on the ball's path ahead of it (at I with
+the ball's velocity, or nearer or farther and already closing, up to the closing curve's speed),
+from which the closing law meets the ball at v_c in `closing_time`, and two side targets beside
+and ahead of the ball for going round it; the one with the least t* + time to contact whose
+planned path keeps clear of the ball (off its path) is taken. The closing law
+(`closing_acceleration`) then brings the ball in along its path: the relative speed follows
+v(u) = √(v_c² + 2 a_c (u - R_f - δ)) (v_c over the last δ, where position noise would
+otherwise set the speed), the lateral offset is point-tracked (3.16).
 """
 
 from __future__ import annotations
@@ -77,7 +88,7 @@ class BangBang:
 
 
 def bang_bang_1d(X: ArrayLike, v0: ArrayLike, v1: ArrayLike, T: ArrayLike,
-                 V: ArrayLike = math.inf) -> BangBang:
+                 V: ArrayLike | Callable[[Array], Array] = math.inf) -> BangBang:
     """The least |ẍ| ≤ A taking (0, v0) to (X, v1) in exactly T > 0 with |ẋ| ≤ V (broadcast).
 
     Accelerate first (s = +1) iff X > (v0 + v1) T / 2. Mirrored to that case: A solves
@@ -85,7 +96,8 @@ def bang_bang_1d(X: ArrayLike, v0: ArrayLike, v1: ArrayLike, T: ArrayLike,
     T² A² + 2 (T (v0 + v1) - 2X) A - (v1 - v0)² = 0, whose one positive root is
     A = (|q| + √(q² + T² (v1 - v0)²)) / T², q = T (v0 + v1) - 2X. If v_p > V the profile cruises at
     V: X = V T - ((V - v0)² + (V - v1)²) / (2A) gives A, which needs V T > X (else infeasible).
-    V must be ≥ |v0| and |v1| (it is raised to them).
+    V must be ≥ |v0| and |v1| (it is raised to them). V may be a function of the uncapped
+    profiles' signed peak speeds (the caller's way to share a speed bound between axes).
     """
     X_, a0, a1, T_ = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (X, v0, v1, T)))
     q = T_ * (a0 + a1) - 2.0 * X_
@@ -94,6 +106,8 @@ def bang_bang_1d(X: ArrayLike, v0: ArrayLike, v1: ArrayLike, T: ArrayLike,
     T2 = T_ * T_
     A = (np.abs(q) + np.sqrt(q * q + T2 * (b1 - b0) ** 2)) / T2
     vp = 0.5 * (A * T_ + b0 + b1)
+    if callable(V):
+        V = V(s * vp)
     Vm = np.maximum(np.asarray(V, dtype=np.float64), np.maximum(np.abs(a0), np.abs(a1)))
     capped = vp > Vm
     room = Vm * T_ - Xm
@@ -148,7 +162,7 @@ def box_load(c1: Array, c2: Array, x1: ArrayLike, x2: ArrayLike) -> Array:
     """max_i c1_i |x1| + c2_i |x2| (broadcast over x1, x2): the largest rim value of the box."""
     a1 = np.abs(np.asarray(x1, dtype=np.float64))[..., None]
     a2 = np.abs(np.asarray(x2, dtype=np.float64))[..., None]
-    return np.asarray(np.max(c1 * a1 + c2 * a2, axis=-1))
+    return np.asarray((c1 * a1 + c2 * a2).max(axis=-1))
 
 
 # ------------------------------------------------------------------------------------------
@@ -185,11 +199,14 @@ def _evaluate(targets: Targets, T: Array, v0: Array, c1: Array, c2: Array, cap_a
     """Feasibility of meeting each target at each T (K, M) and the profiles (K, M, 2)."""
     X, v1 = targets(T)
     Tb = T[..., None]
-    free = bang_bang_1d(X, v0, v1, Tb)
-    # Speed bound: the free peaks scaled back onto the wheel-speed box, per axis.
-    load_v = box_load(c1, c2, free.v_peak[..., 0], free.v_peak[..., 1])
-    k = np.minimum(1.0, cap_v / np.maximum(load_v, _TINY))
-    bb = bang_bang_1d(X, v0, v1, Tb, k[..., None] * np.abs(free.v_peak) + 1e-9)
+
+    def speed_bound(v_peak: Array) -> Array:
+        """The free peaks scaled back onto the wheel-speed box, per axis."""
+        load_v = box_load(c1, c2, v_peak[..., 0], v_peak[..., 1])
+        k = np.minimum(1.0, cap_v / np.maximum(load_v, _TINY))
+        return np.asarray(k[..., None] * np.abs(v_peak) + 1e-9)
+
+    bb = bang_bang_1d(X, v0, v1, Tb, speed_bound)
     load_a = box_load(c1, c2, bb.A[..., 0], bb.A[..., 1])
     ok = np.all(bb.feasible, axis=-1) & (load_a <= cap_a)
     return ok, bb, X, v1
@@ -251,7 +268,7 @@ def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
     """
     uu = np.asarray(u, dtype=np.float64)
     v = closing_speed(uu, r_f, v_c, a_c, flat_m)
-    flat = min(flat_m, 1e9)
+    flat = flat_m
     s0 = v if closing is None else np.asarray(closing, dtype=np.float64)
     a1 = a_c if a_1 is None else a_1
     beyond = uu - flat  # the curve's u, measured as if the flat end were not there
@@ -277,8 +294,9 @@ def closing_time(u: ArrayLike, r_f: float, v_c: float, a_c: float,
 class PlanningParams:
     """Parameters of mode "planned"; lengths in m, speeds m/s, accelerations m/s², times s.
 
-    accel_margin, speed_margin: the shares of r α^a_MAX and r ω^a_MAX the planned box may load
-      (the rest absorbs prediction errors, noise and the Ḃ v of turning, (3.15)).
+    accel_margin, speed_margin: the shares of r α^a_MAX (less angular_reserve) and of r ω^a_MAX
+      the planned box may load (the rest absorbs prediction errors, noise and the Ḃ v of
+      turning, (3.15)).
     angular_reserve: the share of r α^a_MAX kept out of the plan for α (which has what the
       linear command leaves while planning).
     closing_decel_m_s2, closing_accel_m_s2: a_c, the deceleration relative to the ball along
@@ -308,7 +326,9 @@ class PlanningParams:
     bearing_time_constant_s: in CLOSING and the hold, the bearing λ(t) the heading follows is
       low-pass filtered with this time constant (near the ball its noise is σ_p / R_f ≈ 0.1 rad,
       which the torque law (3.43), K = η/T², would turn into α at the angular limit).
-    release_m: in the hold, a ball estimated farther than R_f + this is lost: plan again.
+    release_m, hold_bearing_tol_rad: in the hold, a ball estimated farther than R_f + release_m,
+      or off the robot's x axis by more than hold_bearing_tol_rad (not between the flippers:
+      asin(gap / 2 / R_f) = 0.38 rad) for closing_exit_ticks ticks, is lost: plan again.
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
@@ -332,20 +352,17 @@ class PlanningParams:
     closing_lateral_speed_m_s: float = 0.15
     closing_speed_tol_m_s: float = 0.2
     closing_heading_tol_rad: float = 0.15
-    closing_speed_gain_rad_s: float = 5.0
+    closing_speed_gain_rad_s: float = 8.0
     closing_lateral_pole_rad_s: float = 2.5
     contact_tol_m: float = 0.015
     release_m: float = 0.15
+    hold_bearing_tol_rad: float = 0.35
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
     closing_entry_m: float = 0.65
-    box_for_present_heading: bool = True
-    turn_first_rad: float = math.inf
-    turn_share: float = 0.25
-    turn_first_coupling_m_s2: float = 1.0
     bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
@@ -364,6 +381,7 @@ class PlanningParams:
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
                     "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
+                    "hold_bearing_tol_rad",
                     "direction_jump_rad")
         if not self.closing_entry_m > self.clearance_m:
             raise ValueError("closing_entry_m must exceed clearance_m")

@@ -1,4 +1,5 @@
-"""Moving-ball interception: IPNG, point tracking and braking, section 4.2 of the thesis.
+"""Moving-ball interception: IPNG, point tracking and braking, section 4.2 of the thesis; and
+mode "planned", the active prediction-planning-execution the section cites [15], [16].
 
 State (`Interceptor`): the active `InterceptionMode`, whether the final switch to point tracking
 (t_S2) has happened, the shaped bearing (θ_s rad, ω_s rad/s), the torque orientation
@@ -54,6 +55,25 @@ Choices (the thesis leaves them open):
   slowed by rolling friction only, is neglected.
 - The ball is not avoided here: figure 12 and section 5.5 put a ball-avoidance block after the
   control selection; `Interceptor(avoid=...)` takes it (world acceleration in and out).
+
+Mode "planned" (not in the thesis; `primitives.intercept_planning` does the work, its
+docstring has the method): every tick the ball is predicted (4.1) and the earliest time t* at
+which the robot can be on the ball's path ahead of it, at I with the ball's velocity or closer
+and already closing, is found for a time-optimal per-axis bang-bang profile in the ball's path
+frame whose box of accelerations fits the wheels (3.56) at the present heading and at the
+heading of contact, with `PlanningParams.accel_margin - angular_reserve` of α^a_MAX; the first
+step of the fastest safe profile (clear of the ball unless on its path) is commanded, through
+the avoidance. Re-planning every tick absorbs prediction errors and bounces. On the path, within
+closing_entry_m and facing the ball, the closing law brings the ball in at v_c (the thesis'
+(I-F) segment, with the speed shaped instead of a constant K), then the hold brakes. Choices:
+- PLANNED faces ∠(-d) (d: the ball's filtered direction of motion), the bearing λ(t) will have
+  at contact, so the turn is made early and at the speed-dependent rate limit
+  turn_coupling_m_s2 / |ṗ_r| (1 m/s² of ω|v|); α then has the wheel budget the linear command
+  leaves (linear priority, 3.4). CLOSING and the hold face λ(t), low-pass filtered, with α first.
+- The hold brakes at C_rr g + 0.1 m/s² for 0.5 s (an early contact estimate must not speed up
+  the meeting), then at K; pushing a ball (moving towards it) it brakes at 0.8 C_rr g at most,
+  or the ball would roll off the face. A ball estimated R_f + release_m away again is lost:
+  back to PLANNED.
 """
 
 from __future__ import annotations
@@ -92,6 +112,7 @@ _FALLBACK_SAMPLES = 33
 _BOUND_DIRECTIONS = 24
 _BOUND_GRID = 96
 _BOUND_REFINE = 48
+_PATH_GRID_S = 0.01  # grid of `min_intercept_time` along a given ball path (s)
 # Part of the angular budget the shaped bearing may use: the rest corrects tracking errors.
 _SHAPER_SHARE = 0.8
 
@@ -734,6 +755,7 @@ def min_intercept_time(
     limits: WheelLimits,
     params: InterceptionParams | None = None,
     horizon_s: float = 60.0,
+    ball_path: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> float:
     """A lower bound (s) on the time to reach I with the ball's velocity (the conditions at I).
 
@@ -754,6 +776,15 @@ def min_intercept_time(
     pass, brackets it; the last failing time is returned (inf if none passes by horizon_s).
     A ball at rest (below rest_speed_m_s): I is anywhere on the circle of radius d_i, reached by
     no less than |p_b - p_r| - d_i of travel, which the robot covers at best along its velocity.
+
+    `ball_path` (τ array (m,) -> p_b(τ), ṗ_b(τ), (m, 2) each, s from now, m and m/s, world)
+    replaces the prediction of 4.1 by the ball's actual motion, e.g. with a bounce the model
+    does not foresee: without it the bound holds only for a ball that rolls straight, and a ball
+    bouncing back towards the robot can be met earlier. I then follows ṗ_b(τ) (4.4), and while
+    the ball is at rest it may be anywhere on the circle of radius d_i (each projection spans
+    n·p_b ± d_i with velocity 0). Passing is then not monotone in t (I jumps at a bounce), so
+    the first pass is searched on a grid of _PATH_GRID_S over [0, horizon_s] and the grid time
+    before it returned (a window shorter than one grid step could be missed).
     """
     prm = params if params is not None else InterceptionParams()
     a_max, v_cap = limits.best_linear_accel(), limits.best_linear_speed()
@@ -786,6 +817,8 @@ def min_intercept_time(
         ok = ok_v & (x <= d_max + dp) & (x >= d_min - dp)
         return np.asarray(np.all(ok, axis=1))
 
+    if ball_path is not None:
+        return _first_pass_on_path(robot, ball_path, prm, a_max, v_cap, n, horizon_s)
     lo, hi = 0.0, float(horizon_s)
     if bool(passes(np.array([0.0]))[0]):
         return 0.0
@@ -797,6 +830,36 @@ def min_intercept_time(
         j = int(np.argmax(ok))
         lo, hi = (float(grid[j - 1]) if j > 0 else lo), float(grid[j])
     return lo
+
+
+def _first_pass_on_path(robot: RobotState,
+                        ball_path: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                        prm: InterceptionParams, a_max: float, v_cap: float, n: np.ndarray,
+                        horizon_s: float) -> float:
+    """`min_intercept_time` against a given ball path: the grid time before the first pass."""
+    dp, dv = prm.position_tol_m, prm.velocity_tol_m_s
+    v0 = n @ robot.v  # (K,)
+    t = np.arange(0.0, float(horizon_s) + _PATH_GRID_S, _PATH_GRID_S)
+    pb, vb = (np.asarray(x, dtype=np.float64) for x in ball_path(t))
+    speed = np.hypot(vb[:, 0], vb[:, 1])
+    moving = speed >= prm.rest_speed_m_s
+    u = np.where(moving[:, None], vb / np.maximum(speed, _TINY)[:, None], 0.0)
+    centre = (pb + prm.d_i_m * u - robot.p) @ n.T  # (m, K): I, or the ball at rest
+    spread = np.where(moving, 0.0, prm.d_i_m)[:, None]  # the circle of a ball at rest
+    v1 = vb @ n.T
+    tt = t[:, None]
+    vm = np.maximum(v_cap, np.maximum(np.abs(v0)[None, :], np.abs(v1)))
+    v_hi = np.minimum(np.minimum(v1 + dv, vm), v0 + a_max * tt)
+    v_lo = np.maximum(np.maximum(v1 - dv, -vm), v0 - a_max * tt)
+    shape = centre.shape
+    d_max = _reach_max(np.broadcast_to(v0, shape), v_hi, tt, a_max, vm)
+    d_min = -_reach_max(np.broadcast_to(-v0, shape), -v_lo, tt, a_max, vm)
+    ok = ((v_lo <= v_hi) & (centre - spread <= d_max + dp)
+          & (centre + spread >= d_min - dp)).all(axis=1)
+    if not ok.any():
+        return math.inf
+    j = int(np.argmax(ok))
+    return 0.0 if j == 0 else float(t[j - 1])
 
 
 # ------------------------------------------------------------------------------------------
@@ -822,11 +885,14 @@ class Interceptor:
     - BRAKING (t_S3) once the conditions of 4.2.2 hold at I, then DONE when stopped.
     mode="tracking" is the thesis' tracking-only baseline: TRACKING, BRAKING, DONE.
     The orientation follows λ(t), the bearing of the ball, throughout (condition 4).
+    mode="planned" (module docstring): PLANNED, CLOSING, BRAKING (the hold), DONE, back to
+    PLANNED if CLOSING leaves the ball's path or the ball is lost.
 
     `avoid`, if given, is the ball-avoidance block of figure 12 (section 5.5, (5.20)-(5.21)):
-    it maps the world acceleration of TRACKING and IPNG to a safe one (not in BRAKING, where the
-    ball must come in); the result is scaled back into the wheel limits, and the one-step
-    prediction of t_S2 uses it. Without it nothing keeps the robot off the ball on its way to I.
+    it maps the world acceleration of TRACKING, IPNG and PLANNED to a safe one (not in CLOSING
+    or BRAKING, where the ball must come in); the result is scaled back into the wheel limits,
+    and the one-step prediction of t_S2 uses it. Without it nothing keeps the robot off the ball
+    on its way to I in the thesis' modes; PLANNED keeps its plans clear of the ball itself.
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
@@ -855,6 +921,7 @@ class Interceptor:
         self._direction_moving = False  # d is the direction of the ball's motion
         self._jumps = 0  # ticks in a row the ball's direction has jumped from d
         self._off_curve = 0  # ticks in a row CLOSING's state has been off the closing curve
+        self._off_face = 0  # ticks in a row the held ball has been off the robot's front
         self._t = 0.0  # time since initialise (s), from the measured periods
         self._hold_since = 0.0  # when the hold (BRAKING) began (s)
         self._T = 0.04  # the last measured period (s)
@@ -915,8 +982,7 @@ class Interceptor:
 
     def _orient(self, robot: RobotState, ball: BallState, T: float,
                 target: OrientationReference | None = None,
-                turn_coupling: float | None = None,
-                alpha_limit: float | None = None) -> tuple[float, float]:
+                turn_coupling: float | None = None) -> tuple[float, float]:
         """(α, λ(t)): the torque controller (3.43) on the shaped bearing of the ball, clipped.
 
         `target` replaces the bearing as the reference (mode "planned" while planning), and
@@ -933,7 +999,7 @@ class Interceptor:
         # Turning at ω while moving at |v| costs ω|v| of linear acceleration (the Ḃ v of (3.15)).
         speed = float(np.hypot(*robot.v))
         coupling = prm.turn_coupling_m_s2 if turn_coupling is None else turn_coupling
-        a_lim = self._alpha_limit if alpha_limit is None else alpha_limit
+        a_lim = self._alpha_limit
         rate = min(prm.bearing_rate_limit_rad_s, coupling / max(speed, _TINY))
         shaped, self._bearing = shape_bearing(
             self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * a_lim,
@@ -1002,7 +1068,9 @@ class Interceptor:
         PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
         wheel limits, α with what is left; the heading turns early to ∠(-d), the bearing of the
         ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
-        (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on
+        (3.15), allowed up to the planning's turn_coupling_m_s2). Back to PLANNED from the hold
+        if the ball is lost (farther than R_f + release_m, or off the front: bearing beyond
+        hold_bearing_tol_rad for closing_exit_ticks ticks). CLOSING, once on
         the closing curve and facing the ball: `closing_acceleration` along and across the
         ball's path, facing λ(t). BRAKING at u ≤ R_f + contact_tol: (4.23) at K while the
         robot moves away from the ball (the ball presses on the front face), at no more than
@@ -1039,17 +1107,16 @@ class Interceptor:
                 self._bearing_filtered += k * wrap_angle(lam - self._bearing_filtered)
         target = OrientationReference(math.atan2(-d[1], -d[0]) if mode is M.PLANNED
                                       else (self._bearing_filtered or 0.0))
-        turning = (mode is M.PLANNED
-                   and abs(wrap_angle(robot.theta - target.theta_r)) > pl.turn_first_rad)
-        share = pl.turn_share if turning else prm.angular_share
-        alpha, bearing = self._orient(
-            robot, ball, T, target,
-            pl.turn_first_coupling_m_s2 if turning else pl.turn_coupling_m_s2,
-            lim.angular_accel_for_share(share))
+        alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
         heading_error = wrap_angle(robot.theta - bearing)
+        if mode in (M.BRAKING, M.DONE):  # a ball beside the face, not between the flippers
+            off = abs(heading_error) > pl.hold_bearing_tol_rad
+            self._off_face = self._off_face + 1 if off else 0
+            if self._off_face >= pl.closing_exit_ticks:
+                mode, self._direction, self._direction_moving = M.PLANNED, None, False
         if mode is M.CLOSING:
             if u <= r_f + pl.contact_tol_m:
-                mode, self._hold_since = M.BRAKING, self._t
+                mode, self._hold_since, self._off_face = M.BRAKING, self._t, 0
             elif not on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl, 3.0):
                 self._off_curve += 1
                 if (self._off_curve >= pl.closing_exit_ticks
@@ -1082,27 +1149,22 @@ class Interceptor:
 
         # A fixed share of the wheels for the plan, so that t* stays consistent from tick to
         # tick; α gets what the linear command leaves (linear priority, 3.4).
-        cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - (
-            share if turning else pl.angular_reserve))
+        cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
         cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
 
         def ball_path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return predict_ball(ball.p, ball.v, tau, prm.ball)
 
-        theta_f = math.atan2(-d[1], -d[0])
-        headings = (np.array([robot.theta, theta_f]) if pl.box_for_present_heading
-                    else np.array([theta_f]))
+        # The box must fit the wheels at the present heading and at ∠(-d), which the robot
+        # turns to on the way: the deceleration planned for is then still there at the end.
+        headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
         plan = plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
         self._target = plan.target
         a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
-        if turning:  # α first
-            a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
-        else:
-            a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
-            w_lin = lim.linear_wheels(a)
-            alpha *= largest_fit(w_lin, lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
+        a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
+        alpha *= largest_fit(lim.linear_wheels(a), lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target))
 
@@ -1115,8 +1177,8 @@ class Interceptor:
         if speed >= pl.direction_speed_m_s:
             d = ball.v / speed
             if self._direction is not None and self._direction_moving:
-                jump = abs(math.atan2(float(np.cross(self._direction, d)),
-                                      float(self._direction @ d)))
+                prev = self._direction
+                jump = abs(math.atan2(float(prev[0] * d[1] - prev[1] * d[0]), float(prev @ d)))
                 self._jumps = self._jumps + 1 if jump > pl.direction_jump_rad else 0
                 if self._jumps < 2:  # not a bounce: filter
                     k = 1.0 - math.exp(-self._T / max(pl.direction_time_constant_s, _TINY))

@@ -9,6 +9,7 @@ from leaving sideways, and the rest of the chassis is a disc of radius R_f the b
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +22,8 @@ from hypothesis import strategies as st
 from actuators.saturation import saturate
 from mermaid_lite.config import BallConfig, RobotConfig
 from primitives.dribbling import (
+    DIRECTION_SIGNIFICANCE,
+    EXACT,
     PLAN_SHARE,
     BallState,
     ControlInputs,
@@ -30,14 +33,20 @@ from primitives.dribbling import (
     DribbleParams,
     RobotState,
     admissible_ball_motion,
+    coast_standoff,
     constraint_errors,
     constraint_jacobian,
     control_parts,
+    filter_direction,
+    force_noise,
     limit_to_wheels,
     object_force,
     object_pole,
+    orbit_limits,
     place_pole,
     plan_fits,
+    push_enabled,
+    traction_rate,
     wheel_bounds,
 )
 from primitives.kinematics import B, wheel_jacobian, wrap_angle
@@ -170,12 +179,20 @@ class Run:
 
 
 def dribble(pose: tuple[float, float, float], ball: tuple[float, float],
-            goal: tuple[float, float], t_end: float, T: float = T_NAV) -> Run:
+            goal: tuple[float, float], t_end: float, T: float = T_NAV,
+            noise_seed: int | None = None) -> Run:
+    """The dribbler in the contact world; with `noise_seed`, fed the ball with white noise of
+    PARAMS.noise (the distance's σ on the position, the velocity's on the velocity)."""
     world = ContactWorld.at(pose, ball)
     dribbler = Dribbler(ROBOT, BALL, PARAMS)
+    rng = None if noise_seed is None else np.random.default_rng(noise_seed)
     rows, commands, peak_acc = [], [], 0.0
     for n in range(round(t_end / T)):
-        cmd = dribbler.step(world.robot_state(), world.ball_state(), np.array(goal), T)
+        seen = world.ball_state()
+        if rng is not None:
+            seen = BallState(seen.position + rng.normal(0.0, PARAMS.noise.distance_m, 2),
+                             seen.velocity + rng.normal(0.0, PARAMS.noise.ball_velocity_m_s, 2))
+        cmd = dribbler.step(world.robot_state(), seen, np.array(goal), T)
         peak_acc = max(peak_acc, float(np.max(np.abs(J @ cmd.acceleration / RW))))
         commands.append(cmd)
         world.step(cmd.acceleration, T)
@@ -245,6 +262,23 @@ def test_admissible_motion_keeps_the_wheels_within_the_margin_and_is_tight() -> 
     assert peak_accel <= accel_budget * (1 + 1e-6)
     assert peak_speed <= speed_budget * (1 + 1e-6)
     assert peak_accel >= 0.98 * accel_budget  # the binding bound is reached: v_max is not lax
+
+
+def test_orbit_round_a_ball_at_rest_is_traction_bound() -> None:
+    """At rest the wheel speeds would allow 4.8 rad/s; the chassis' acceleration a_max +
+    R_f α_turn + R_f ω² must fit the rim budget like any other: 1.88 rad/s. At v_max the
+    design's (ω_turn, α_turn) is still left."""
+    design = PARAMS.design
+    rim_accel = design.wheel_margin * RW * ACC_MAX
+    omega, alpha = orbit_limits(LIMITS, design, ROBOT, 0.0)
+    assert omega == pytest.approx(traction_rate(LIMITS, design, ROBOT))
+    assert omega == pytest.approx(1.88, abs=0.005)
+    assert LIMITS.a_max_m_s2 + R_F * design.turn_accel_rad_s2 + R_F * omega**2 == pytest.approx(
+        rim_accel)
+    assert alpha == pytest.approx((rim_accel - LIMITS.a_max_m_s2) / LIMITS.rim_lever_m)
+    omega_v, alpha_v = orbit_limits(LIMITS, design, ROBOT, LIMITS.v_max_m_s)
+    assert omega_v >= design.turn_rate_rad_s - 1e-9
+    assert alpha_v >= design.turn_accel_rad_s2 - 1e-9
 
 
 # ---------------------------------------------------------------------------------------------
@@ -369,12 +403,13 @@ def _theta_ddot_r(t: float) -> float:
 
 
 def _closed_loop(x0: np.ndarray, vb: np.ndarray, theta_ddot_r: Callable[[float], float],
-                 with_recovery: bool, seconds: float, dt: float = 0.005
+                 with_recovery: bool, seconds: float, dt: float = 0.005, standoff: float = 0.0
                  ) -> tuple[np.ndarray, list[np.ndarray]]:
     """Continuous closed loop of a_PN + a_PD (+ a_S) on the double integrator, classical RK4.
 
-    x = (p, θ, v^R, ω); the ball starts at (1, 2) and moves at the constant velocity vb.
-    Returns the final state and the constraint errors (distance, bearing) after each step.
+    x = (p, θ, v^R, ω); the ball starts at (1, 2) and moves at the constant velocity vb; the
+    recovery holds `standoff` beyond R_f. Returns the final state and the constraint errors
+    (distance, bearing) after each step.
     """
     def ball(t: float) -> np.ndarray:
         return np.array([1.0, 2.0]) + vb * t
@@ -384,8 +419,8 @@ def _closed_loop(x0: np.ndarray, vb: np.ndarray, theta_ddot_r: Callable[[float],
         v = B(th) @ v_R
         q = np.array([*(p - ball(t)), th])
         q_dot = np.array([*(v - vb), w])
-        parts = control_parts(ControlInputs(q, q_dot, v, np.zeros(2), theta_ddot_r(t), 0.0),
-                              R_F, BALL.mass_kg, PARAMS)
+        parts = control_parts(ControlInputs(q, q_dot, v, np.zeros(2), theta_ddot_r(t), 0.0,
+                                            standoff), R_F, BALL.mass_kg, PARAMS)
         a = parts.a_PN + parts.a_PD + (parts.a_S if with_recovery else 0.0)
         return np.array([*v, w, *a[:2], a[2]])
 
@@ -443,6 +478,21 @@ def test_recovery_restores_the_constraints_without_overshoot(distance_error: flo
     assert np.all(np.abs(e[-1]) < 1e-3)
     assert np.min(e[:, 0]) > -1e-4  # the distance never closes past R_f
     assert np.all(e[:, 1] * bearing_error >= -1e-4)  # nor the bearing past zero
+
+
+def test_coasting_gap_is_held_without_touching_the_ball() -> None:
+    """While the gate is closed and the ball rolls, a_S holds 2 σ of the distance's noise beyond
+    R_f (`coast_standoff`), approached critically damped: the face never reaches the ball."""
+    vb = np.array([0.5, 0.1])
+    gap = coast_standoff(PARAMS, vb)
+    assert gap == pytest.approx(2.0 * PARAMS.noise.distance_m)
+    assert coast_standoff(PARAMS, np.array([0.01, 0.0])) == 0.0  # a ball at rest: no gap
+    assert coast_standoff(dataclasses.replace(PARAMS, noise=EXACT), vb) == 0.0  # (4.29) exactly
+    _, errors = _closed_loop(_start(vb, 0.3, 0.0), vb, lambda t: 0.0, True, 3.0, standoff=gap)
+    e = np.array(errors)
+    assert e[-1, 0] == pytest.approx(gap, abs=1e-4)
+    assert np.min(e[:, 0]) > -1e-6  # from the face outwards, not into the ball
+    assert np.max(e[:, 0]) < gap + 1e-4  # no overshoot
 
 
 # ---------------------------------------------------------------------------------------------
@@ -504,6 +554,67 @@ def test_wrong_side_orbits_round_the_ball_without_pushing(offset_deg: float) -> 
     assert abs(c.heading_error_rad) <= T_F
     assert np.linalg.norm(world.p_b) < 0.01  # the ball was not dragged round
     assert abs(wrap_angle(math.atan2(-world.p[1], -world.p[0]))) <= T_F  # behind the ball
+
+
+def test_gate_hysteresis_outlasts_the_noise() -> None:
+    """Just past T_f or the distance tolerance a closed gate stays closed and an open one stays
+    open; beyond T_f + 3 σ_bearing or twice the tolerance it closes."""
+    T_f, tol = PARAMS.force_threshold_rad, PARAMS.possession_tolerance_m
+    just = T_f + 1.5 * PARAMS.noise.bearing_rad
+    beyond = T_f + 3.5 * PARAMS.noise.bearing_rad
+    assert push_enabled(T_f - 0.01, 0.0, 0.0, 0.0, PARAMS)
+    assert not push_enabled(just, just, 0.0, 0.0, PARAMS)
+    assert push_enabled(just, just, 0.0, 0.0, PARAMS, was_open=True)
+    assert not push_enabled(beyond, 0.0, 0.0, 0.0, PARAMS, was_open=True)
+    assert not push_enabled(0.0, beyond, 0.0, 0.0, PARAMS, was_open=True)
+    assert not push_enabled(0.0, 0.0, 0.0, 1.5 * tol, PARAMS)
+    assert push_enabled(0.0, 0.0, 0.0, 1.5 * tol, PARAMS, was_open=True)
+    assert not push_enabled(0.0, 0.0, 0.0, 2.5 * tol, PARAMS, was_open=True)
+
+
+def _directions(forces: list[np.ndarray], sigma_f: float) -> np.ndarray:
+    state, out = None, []
+    for f in forces:
+        state = filter_direction(state, f, sigma_f, PARAMS.design.turn_rate_rad_s, T_NAV,
+                                 PARAMS.direction_force_n, 0.0)
+        out.append(state.theta)
+    return np.array(out)
+
+
+def test_force_direction_is_weighed_by_its_size() -> None:
+    """θ_f (`DirectionFilter`): exact with exact measurements; the direction of a small noisy
+    f is smoothed, a large f is followed within a few steps, and an f below 2 σ_f (coasting,
+    or noise) leaves θ_f where it was."""
+    rng = np.random.default_rng(7)
+    exact = [0.3 * u(a) for a in np.linspace(-1.0, 2.0, 20)]
+    np.testing.assert_allclose(_directions(exact, 0.0), np.linspace(-1.0, 2.0, 20), atol=1e-12)
+
+    sigma_f = force_noise(1.0, BALL.mass_kg, PARAMS.noise)  # near the goal, λ = λ_max
+    small = [0.04 * u(0.5) + rng.normal(0.0, sigma_f, 2) for _ in range(300)]
+    raw = np.array([math.atan2(f[1], f[0]) for f in small])
+    smoothed = _directions(small, sigma_f)
+    assert np.std(smoothed[50:]) < 0.3 * np.std(raw[50:])
+    assert abs(np.mean(smoothed[50:]) - 0.5) < 0.1
+
+    sigma_f = force_noise(0.3, BALL.mass_kg, PARAMS.noise)  # a plan from rest
+    turned = [0.2 * u(0.0)] * 30 + [0.2 * u(0.5)] * 10
+    assert abs(_directions(turned, sigma_f)[33] - 0.5) < 0.05
+
+    faint = [0.2 * u(0.0)] * 5 + [0.9 * DIRECTION_SIGNIFICANCE * sigma_f * u(2.0)] * 20
+    assert np.all(np.abs(_directions(faint, sigma_f)) < 1e-9)
+
+
+def test_ball_rolling_in_to_stop_at_the_goal_has_arrived() -> None:
+    """A ball that stops on its friction within the goal tolerance needs no force: braking it
+    would take going round it. One that would stop beyond is still driven."""
+    mu = BALL.rolling_resistance * 9.81
+    robot = RobotState(np.array([-0.3 - R_F, 0.0, 0.0]), np.array([0.17, 0.0, 0.0]))
+    for stops_short_by, arrived in ((0.0, True), (-0.08, False)):
+        speed = math.sqrt(2.0 * mu * (0.3 - stops_short_by))
+        cmd = Dribbler(ROBOT, BALL, PARAMS).step(
+            robot, BallState(np.array([-0.3, 0.0]), np.array([speed, 0.0])), np.zeros(2), T_NAV)
+        assert cmd.arrived is arrived
+        assert bool(np.linalg.norm(cmd.force) == 0.0) is arrived
 
 
 # ---------------------------------------------------------------------------------------------
@@ -628,3 +739,18 @@ def test_grid_of_starts_and_goals(heading: float, goal: tuple[float, float]) -> 
     _check_run(run, goal, f"heading {heading:.2f}, goal {goal}")
     deviation = float(np.max(np.abs(run.distance[run.pushing] - R_F)))
     assert deviation < 0.005
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_table5_with_measurement_noise(seed: int) -> None:
+    """Table 5 fed a noisy ball (the pipeline's σ, white): still there, never lost, and no
+    overshoot the robot would have to go round the ball for."""
+    goal = (0.0, 0.0)
+    run = dribble((-4.0, 0.0, math.pi), (-4.3, 0.0), goal, t_end=16.0, noise_seed=seed)
+    to_goal = np.linalg.norm(run.ball - np.array(goal), axis=1)
+    assert np.any(to_goal < 0.20)
+    assert to_goal[-1] < 0.10
+    assert longest_true_s(run.distance > R_F + 0.03, T_NAV) <= 0.5, "ball lost"
+    assert np.max(run.ball[:, 0]) < 0.10  # it does not roll past the goal
+    assert run.peak_wheel_accel <= ACC_MAX * (1 + 1e-9)
+    assert run.peak_wheel_speed <= SPEED_MAX

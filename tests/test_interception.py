@@ -1,9 +1,14 @@
-"""Moving-ball interception (section 4.2): ball model, IPNG, conditioning, λ search, switching.
+"""Moving-ball interception (section 4.2): ball model, IPNG, conditioning, λ search, switching,
+and mode "planned" (time-optimal planning, `primitives.intercept_planning`).
 
 The closed loop runs on a double-integrator chassis: the command (a, α) is saturated in wheel
 space with `saturate` at α^a_MAX = 22 rad/s², wheel speeds at ω^a_MAX = 30 rad/s, integrated in
 substeps of the navigation period; the ball follows the model of 4.1 (an independent copy here)
-and, once it touches the robot's front (distance R_f), is held there.
+and, once it touches the robot's front (distance R_f), is held there (`simulate`).
+`simulate_possession` is stricter, for the possession batch: perception-like noise on what the
+interceptor sees, obstacles the ball bounces off, a ball that is caught only if it meets the
+front face between the flippers below δ_v (else it bounces off the robot), then is pushed by
+the face (it rolls off if the robot backs away), and possession as the product defines it.
 """
 
 from __future__ import annotations
@@ -21,6 +26,18 @@ from hypothesis import strategies as st
 
 from actuators.saturation import saturate
 from mermaid_lite.config import BallConfig, RobotConfig, TimingConfig
+from primitives.avoidance import AvoidanceParams, avoid_acceleration, with_ball_as_obstacle
+from primitives.intercept_planning import (
+    PlanningParams,
+    axis_wheel_coefficients,
+    bang_bang_1d,
+    box_load,
+    closing_acceleration,
+    closing_speed,
+    closing_time,
+    earliest_rendezvous,
+    profile_position,
+)
 from primitives.interception import (
     BallModel,
     BallState,
@@ -601,3 +618,431 @@ def test_bound_never_exceeds_the_achieved_time_to_i(capsys) -> None:
     for mode, r in ratios.items():
         assert len(r) >= 45, mode
         assert 1.0 <= float(np.median(r)) < 4.0, mode
+
+
+# ------------------------------------------------------------------------------------------
+# Mode "planned": the pieces (primitives.intercept_planning)
+# ------------------------------------------------------------------------------------------
+
+
+def test_bang_bang_meets_its_target_in_time_with_the_least_acceleration() -> None:
+    rng = np.random.default_rng(7)
+    checked = capped = 0
+    for _ in range(300):
+        X, v0, v1 = rng.uniform(-3.0, 3.0), rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)
+        T_, V = rng.uniform(0.2, 4.0), rng.uniform(2.0, 4.0)
+        bb = bang_bang_1d(X, v0, v1, T_, V)
+        if not bb.feasible:
+            continue
+        checked += 1
+        capped += bool(bb.capped)
+        tau = np.linspace(0.0, T_, 2001)
+        x = profile_position(v0, bb.v_peak, bb.s, bb.A, bb.capped, T_, v1, tau)
+        assert x[0] == pytest.approx(0.0, abs=1e-12) and x[-1] == pytest.approx(X, abs=1e-9)
+        h = tau[1]  # second-order one-sided differences: exact on each quadratic phase
+        assert (-3.0 * x[0] + 4.0 * x[1] - x[2]) / (2.0 * h) == pytest.approx(v0, abs=1e-6)
+        assert (3.0 * x[-1] - 4.0 * x[-2] + x[-3]) / (2.0 * h) == pytest.approx(v1, abs=1e-6)
+        assert np.max(np.abs(np.diff(x) / h)) <= max(V, abs(v0), abs(v1)) + 1e-6
+        if not bb.capped:  # least A: with 2 % less, bang-bang cannot reach X (mirrored)
+            s_ = float(bb.s)
+            A = 0.98 * float(bb.A)
+            if A * T_ >= abs(v1 - v0):
+                vp = 0.5 * (A * T_ + s_ * v0 + s_ * v1)
+                assert (2.0 * vp**2 - v0**2 - v1**2) / (2.0 * A) < s_ * X
+    assert checked > 200 and capped > 20
+
+
+def test_rest_to_rest_along_an_axis_is_classic_bang_bang() -> None:
+    e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    c1, c2 = axis_wheel_coefficients(LIM, 0.0, e1, e2)  # robot x axis: a hexagon vertex
+    cap = 2.0
+
+    def targets(T_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X = np.broadcast_to(np.array([1.5, 0.0]), T_.shape + (2,))
+        return X, np.zeros(T_.shape + (2,))
+
+    rv = earliest_rendezvous(targets, 1, np.zeros(2), c1, c2, cap, 10.0)
+    a_max = cap / float(np.max(c1))  # 2 / (√3/2) = 2.31 m/s² along the robot's x axis
+    assert a_max == pytest.approx(2.0 / math.sqrt(0.75))
+    assert rv.found[0] and rv.t[0] == pytest.approx(2.0 * math.sqrt(1.5 / a_max), abs=2e-3)
+    np.testing.assert_allclose(rv.first_acceleration()[0], [a_max, 0.0], rtol=2e-3, atol=1e-9)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, 1.1])
+def test_a_box_at_the_wheel_capacity_fits_and_no_more(theta) -> None:
+    e1 = np.array([math.cos(0.4), math.sin(0.4)])
+    e2 = np.array([-e1[1], e1[0]])
+    c1, c2 = axis_wheel_coefficients(LIM, [theta, theta + 0.7], e1, e2)
+    rim = LIM.r_m * LIM.alpha_max_rad_s2
+    for A1, A2 in [(1.0, 0.0), (0.4, 1.0), (1.0, 1.0)]:
+        k = rim / float(box_load(c1, c2, A1, A2))
+        for s1, s2 in itertools.product((-1.0, 1.0), repeat=2):
+            for th in (theta, theta + 0.7):
+                a_w = k * (s1 * A1 * e1 + s2 * A2 * e2)
+                assert LIM.fits(B(th).T @ a_w, 0.0)  # every corner, at both orientations
+        worst = max(float(np.max(np.abs(LIM.linear_wheels(B(th).T @ (1.01 * k * (
+            s1 * A1 * e1 + s2 * A2 * e2)))))) for th in (theta, theta + 0.7)
+            for s1, s2 in itertools.product((-1.0, 1.0), repeat=2))
+        assert worst > LIM.alpha_max_rad_s2  # 1 % more overloads some wheel
+
+
+@pytest.mark.parametrize("u0,s0", [(0.6, 0.0), (0.6, 0.5), (0.45, 0.59), (0.35, 0.0), (0.32, 0.1)])
+def test_closing_law_meets_the_ball_at_v_c_in_about_the_planned_time(u0, s0) -> None:
+    """The closing law on the relative (1-D) state, integrated finely: it reaches R_f at v_c (a
+    little less when it starts at rest, the speed loop lagging), in `closing_time` (the
+    planner's model of it) give or take that lag."""
+    pl, v_c, dt = PlanningParams(), 0.2, 1e-3
+    u, du, t = u0, -s0, 0.0
+    while u > R_F and t < 3.0:
+        ddu, _ = closing_acceleration(u, 0.0, du, 0.0, R_F, v_c, pl)
+        du += ddu * dt
+        u += du * dt
+        t += dt
+    expected = float(closing_time(u0, R_F, v_c, pl.closing_decel_m_s2, s0,
+                                  pl.closing_accel_m_s2, pl.closing_flat_m))
+    assert v_c - 0.05 <= -du <= v_c + 0.02  # the speed loop's lag only ever slows it
+    assert t == pytest.approx(expected, rel=0.2, abs=0.04)
+    v_curve = closing_speed(u0, R_F, v_c, pl.closing_decel_m_s2, pl.closing_flat_m)
+    assert float(v_curve) >= s0  # the targets start on or below the curve
+
+
+def test_bound_along_a_given_ball_path() -> None:
+    robot = RobotState(p=[-2.0, -2.0], theta=0.0, v=[0.3, 0.0], omega=0.0)
+    p_b, v_b = np.array([-1.25, -3.25]), np.array([0.7, 0.7])
+    ball = BallState(p=p_b, v=v_b, a=ball_acceleration(v_b, THESIS_BALL))
+    straight = min_intercept_time(robot, ball, LIM, PARAMS)
+    on_path = min_intercept_time(robot, ball, LIM, PARAMS,
+                                 ball_path=lambda t: predict_ball(p_b, v_b, t, THESIS_BALL))
+    assert on_path == pytest.approx(straight, abs=0.011)  # the same ball, a 10 ms grid
+    # A ball rolling away from the robot, bounced straight back at 0.5 s: it comes to the
+    # robot, which the straight-line bound does not foresee.
+    p_b, v_b = np.array([1.0, 0.0]), np.array([1.5, 0.0])
+    robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    ball = BallState(p=p_b, v=v_b, a=ball_acceleration(v_b, THESIS_BALL))
+
+    def bounced(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p0, v0 = predict_ball(p_b, v_b, 0.5, THESIS_BALL)
+        p1, v1 = predict_ball(p_b, v_b, np.minimum(t, 0.5), THESIS_BALL)
+        p2, v2 = predict_ball(p0, -v0, np.maximum(t - 0.5, 0.0), THESIS_BALL)
+        after = (t > 0.5)[:, None]
+        return np.where(after, p2, p1), np.where(after, v2, v1)
+
+    straight = min_intercept_time(robot, ball, LIM, PARAMS)
+    assert min_intercept_time(robot, ball, LIM, PARAMS, ball_path=bounced) < 0.7 * straight
+
+
+def test_planned_mode_is_accepted_and_validated() -> None:
+    with pytest.raises(ValueError, match="'planned'"):
+        Interceptor(PARAMS, LIM, mode="fastest")  # type: ignore[arg-type]
+    ic = Interceptor(PARAMS, LIM, mode="planned")
+    assert ic.mode is InterceptionMode.PLANNED
+    robot = RobotState(p=[-2.0, -2.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    cmd = ic.step(robot, BallState(p=[-1.25, -3.25], v=[0.7, 0.7]), T)
+    assert cmd.mode is InterceptionMode.PLANNED and LIM.fits(cmd.a, cmd.alpha)
+    assert cmd.diagnostics.t_meet is not None and cmd.diagnostics.t_meet > 0.5
+    assert cmd.diagnostics.target is not None
+    with pytest.raises(ValueError, match="clearance_m"):
+        PlanningParams(closing_entry_m=0.4)
+
+
+def test_planned_mode_avoids_through_the_hook_while_planning_only() -> None:
+    calls: list[InterceptionMode] = []
+
+    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float) -> np.ndarray:
+        calls.append(ic.mode)
+        return np.zeros(2)
+
+    ic = Interceptor(PARAMS, LIM, mode="planned", avoid=hold_still)
+    robot = RobotState(p=[0.0, 0.0], theta=0.3, v=[0.4, 0.1], omega=0.5)
+    cmd = ic.step(robot, BallState(p=[3.0, 1.0], v=[0.0, 0.5]), T)
+    assert cmd.mode is InterceptionMode.PLANNED and calls
+    np.testing.assert_allclose(cmd.a, chassis_acceleration([0.0, 0.0], 0.3, 0.5, robot.v))
+    calls.clear()
+    # On the ball's path 0.5 m ahead of it, facing it, closing slower than the curve: CLOSING,
+    # where the ball must come in: no avoidance.
+    ic = Interceptor(PARAMS, LIM, mode="planned", avoid=hold_still)
+    ball = BallState(p=[0.0, 0.0], v=[1.0, 0.0], a=[-PARAMS.ball.deceleration_m_s2, 0.0])
+    robot = RobotState(p=[0.5, 0.0], theta=math.pi, v=[0.8, 0.0], omega=0.0)
+    cmd = ic.step(robot, ball, T)
+    assert cmd.mode is InterceptionMode.CLOSING and not calls
+
+
+# ------------------------------------------------------------------------------------------
+# Mode "planned": closed loops
+# ------------------------------------------------------------------------------------------
+
+R_BODY = ROBOT.footprint_radius_m + ROBOT.ball_radius_m  # a ball touching the hexagon's corner
+POSSESSION_MARGIN_M, POSSESSION_HOLD_S = 0.03, 0.5  # scenario.InterceptParams' defaults
+BALL_RESTITUTION_ON_ROBOT = 0.5
+# Perception-like errors (σ): ball position 1 cm + 1 cm/m of range up to 3 cm (the camera's
+# σ0 + per_m, section 6.1's 2-3 cm at the usual ranges), ball velocity 0.04 m/s (section 7.4),
+# robot position 1.5 cm, velocity 0.02 m/s, heading 3 mrad and ω 0.01 rad/s (gyro-fused).
+# "estimator": first-order Gauss-Markov errors (correlation time 0.2 s; robot pose 0.5 s), like
+# a Kalman filter's output; "white": drawn anew every period (harsher).
+NOISE_SIGMA = {"ball_p": 0.03, "ball_v": 0.04, "robot_p": 0.015, "robot_v": 0.02}
+NOISE_TAU_S = {"ball_p": 0.2, "ball_v": 0.2, "robot_p": 0.5, "robot_v": 0.2}
+
+
+@dataclass
+class Possession:
+    t: float | None = None  # start of the first possession held for POSSESSION_HOLD_S
+    first_touch: tuple[float, bool, float, InterceptionMode] | None = None  # t, pocket, |Δv|
+    bad_touches: int = 0  # touches outside the flippers or at |Δv| ≥ δ_v (the ball bounced)
+    peak_wheel_ratio: float = 0.0
+    modes: list[InterceptionMode] = field(default_factory=list)
+
+
+class _Noise:
+    """The errors of what the interceptor sees (NOISE_SIGMA, NOISE_TAU_S)."""
+
+    def __init__(self, kind: str, seed: int) -> None:
+        self.kind, self.rng = kind, np.random.default_rng(seed)
+        self.err = {k: self.rng.normal(0.0, s_, 2) for k, s_ in NOISE_SIGMA.items()}
+
+    def see(self, p, th, v, om, bp, bv) -> tuple[RobotState, BallState]:
+        if self.kind == "none":
+            e = dict.fromkeys(self.err, np.zeros(2))
+            e_th = e_om = 0.0
+        else:
+            for k, s_ in NOISE_SIGMA.items():
+                fresh = self.rng.normal(0.0, s_, 2)
+                rho = 0.0 if self.kind == "white" else math.exp(-T / NOISE_TAU_S[k])
+                self.err[k] = rho * self.err[k] + math.sqrt(1.0 - rho * rho) * fresh
+            e = self.err
+            e_th, e_om = self.rng.normal(0.0, 0.003), self.rng.normal(0.0, 0.01)
+        sigma_p = min(NOISE_SIGMA["ball_p"], 0.01 + 0.01 * math.hypot(*(bp - p)))
+        seen_bv = bv + e["ball_v"]
+        robot = RobotState(p=p + e["robot_p"], theta=th + e_th, v=v + e["robot_v"],
+                           omega=om + e_om)
+        return robot, BallState(p=bp + sigma_p / NOISE_SIGMA["ball_p"] * e["ball_p"], v=seen_bv,
+                                a=ball_acceleration(seen_bv, PARAMS_PRODUCT.ball))
+
+
+def _bounce(bp, bv, obstacles) -> tuple[np.ndarray, np.ndarray]:
+    """The ball off circular obstacles (centre, radius, restitution), pushed out of them."""
+    for centre, radius, e in obstacles:
+        d = bp - centre
+        dist = math.hypot(*d)
+        if 0.0 < dist <= radius + ROBOT.ball_radius_m:
+            m = d / dist
+            if bv @ m < 0.0:
+                bv = bv - (1.0 + e) * (bv @ m) * m
+            bp = centre + m * (radius + ROBOT.ball_radius_m)
+    return bp, bv
+
+
+def simulate_possession(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray,
+                        ball_v: np.ndarray, c: float, obstacles=(), noise: str = "estimator",
+                        seed: int = 0, t_max: float = 20.0, substeps: int = 4) -> Possession:
+    """Closed loop until possession is held (or t_max); the plant and ball as in the module
+    docstring, the contact checked every substep."""
+    p, th = np.array(robot0[:2], dtype=float), float(robot0[2])
+    v, om = B(th).T @ np.array(robot0[3:5], dtype=float), float(robot0[5])
+    bp, bv = np.array(ball_p, dtype=float), np.array(ball_v, dtype=float)
+    pressed, since, t, dt = False, None, 0.0, T / substeps
+    out, seen = Possession(), _Noise(noise, seed)
+    while t < t_max:
+        cmd = ic.step(*seen.see(p, th, B(th) @ v, om, bp, bv), T)
+        if not out.modes or out.modes[-1] is not cmd.mode:
+            out.modes.append(cmd.mode)
+        wheels = LIM.wheel_accelerations(cmd.a, cmd.alpha)
+        out.peak_wheel_ratio = max(out.peak_wheel_ratio,
+                                   float(np.max(np.abs(wheels))) / LIM.alpha_max_rad_s2)
+        sat = saturate(LIM.linear_wheels(cmd.a), LIM.angular_wheels(cmd.alpha),
+                       LIM.alpha_max_rad_s2, "none")
+        a, al = sat.k_linear * cmd.a, sat.k_angular * cmd.alpha
+        for _ in range(substeps):
+            v, om = v + a * dt, om + al * dt
+            spd = saturate(LIM.linear_wheels(v), LIM.angular_wheels(om), LIM.omega_max_rad_s,
+                           "none")
+            v, om = spd.k_linear * v, spd.k_angular * om
+            p = p + B(th + 0.5 * om * dt) @ v * dt
+            th += om * dt
+            t += dt
+            vw, head = B(th) @ v, np.array([math.cos(th), math.sin(th)])
+            if pressed:  # pushed by the face; it rolls off if the face backs away
+                v_face = vw + om * R_F * np.array([-head[1], head[0]])
+                _, bv_free = _ball_step(bp, bv, c, dt)
+                if (bv_free - v_face) @ head > 1e-9:
+                    pressed, bp, bv = False, bp + bv_free * dt, bv_free
+                else:
+                    bp, bv = p + R_F * head, v_face
+            else:
+                bp, bv = _bounce(*_ball_step(bp, bv, c, dt), obstacles)
+                rel = bp - p
+                dist = math.hypot(*rel)
+                q = B(th).T @ rel
+                in_pocket = abs(math.atan2(q[1], q[0])) <= FLIPPER_HALF_ANGLE
+                if dist <= (R_F if in_pocket else R_BODY):
+                    v_rel = bv - (vw + om * np.array([-rel[1], rel[0]]))
+                    m = rel / dist
+                    if out.first_touch is None:
+                        out.first_touch = (t, in_pocket, float(np.hypot(*v_rel)), cmd.mode)
+                    if in_pocket and math.hypot(*v_rel) < DELTA_V:  # caught
+                        pressed = True
+                        bp, bv = p + R_F * head, vw + om * R_F * np.array([-head[1], head[0]])
+                    else:  # bounced off the robot
+                        out.bad_touches += 1
+                        if v_rel @ m < 0.0:
+                            bv = bv - (1.0 + BALL_RESTITUTION_ON_ROBOT) * (v_rel @ m) * m
+                        bp = p + m * (R_F if in_pocket else R_BODY) * 1.001
+            rel = bp - p
+            q = B(th).T @ rel
+            v_rel = bv - (vw + om * np.array([-rel[1], rel[0]]))
+            holding = (math.hypot(*rel) <= R_F + POSSESSION_MARGIN_M
+                       and abs(math.atan2(q[1], q[0])) <= FLIPPER_HALF_ANGLE
+                       and math.hypot(*v_rel) < DELTA_V)
+            if not holding:
+                since = None
+            elif since is None:
+                since = t
+            elif t - since >= POSSESSION_HOLD_S - 1e-9:
+                out.t = since
+                return out
+        t = round(t, 9)
+    return out
+
+
+PARAMS_PRODUCT = InterceptionParams.from_config(ROBOT, BallConfig())  # C_rr = 0.015
+
+
+def _possession_case(rng: np.random.Generator, bounce_share: float = 0.25
+                     ) -> tuple[tuple[float, ...], np.ndarray, np.ndarray, tuple]:
+    """The product's cases: a ball at 0.3-3 m/s in any direction, the robot anywhere within 6 m
+    (uniform over the disc, beyond 0.6 m) with any heading and up to 1 m/s; a quarter of the
+    balls (those rolling farther than 1 m) meet a robot-sized obstacle 0.5-2.5 m down their
+    path, within 0.2 m of it, and bounce off it (restitution 0.6)."""
+    speed, heading = rng.uniform(0.3, 3.0), rng.uniform(-math.pi, math.pi)
+    ball_v = speed * np.array([math.cos(heading), math.sin(heading)])
+    ball_p = rng.uniform(-2.0, 2.0, 2)
+    r, phi = math.sqrt(rng.uniform(0.6**2, 6.0**2)), rng.uniform(-math.pi, math.pi)
+    p_r = ball_p + r * np.array([math.cos(phi), math.sin(phi)])
+    s_r, d_r = rng.uniform(0.0, 1.0), rng.uniform(-math.pi, math.pi)
+    robot0 = (*p_r, rng.uniform(-math.pi, math.pi),
+              *(s_r * np.array([math.cos(d_r), math.sin(d_r)])), 0.0)
+    obstacles: tuple = ()
+    stop = speed**2 / (2.0 * PARAMS_PRODUCT.ball.deceleration_m_s2)
+    if rng.uniform() < bounce_share and stop > 1.0:
+        s_o, lat = rng.uniform(0.5, min(2.5, 0.8 * stop)), rng.uniform(-0.2, 0.2)
+        u = ball_v / speed
+        obstacles = ((ball_p + s_o * u + lat * np.array([-u[1], u[0]]), 0.25, 0.6),)
+    return robot0, ball_p, ball_v, obstacles
+
+
+def _free_ball_path(ball_p, ball_v, c, obstacles, t_max: float = 25.0):
+    """The ball's own path (friction and bounces, no robot) as `min_intercept_time`'s ball_path:
+    the simulator's ball steps, linearly interpolated."""
+    dt = T / 4
+    n = int(round(t_max / dt)) + 1
+    ps, vs = np.empty((n, 2)), np.empty((n, 2))
+    bp, bv = np.array(ball_p, dtype=float), np.array(ball_v, dtype=float)
+    for k in range(n):
+        ps[k], vs[k] = bp, bv
+        bp, bv = _bounce(*_ball_step(bp, bv, c, dt), obstacles)
+    grid = np.arange(n) * dt
+
+    def path(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        return (np.stack([np.interp(t, grid, ps[:, i]) for i in (0, 1)], axis=-1),
+                np.stack([np.interp(t, grid, vs[:, i]) for i in (0, 1)], axis=-1))
+
+    return path
+
+
+def _possession_batch(mode: str, n: int, seed: int = 11, noise: str = "estimator"
+                      ) -> list[tuple[float, Possession, bool]]:
+    """(bound, outcome, bounced) per case; the bound on the ball's actual path."""
+    rng = np.random.default_rng(seed)
+    c = PARAMS_PRODUCT.ball.deceleration_m_s2
+    out = []
+    for i in range(n):
+        robot0, ball_p, ball_v, obstacles = _possession_case(rng)
+        robot = RobotState(p=robot0[:2], theta=robot0[2], v=robot0[3:5], omega=robot0[5])
+        bound = min_intercept_time(
+            robot, BallState(p=ball_p, v=ball_v, a=ball_acceleration(ball_v, PARAMS_PRODUCT.ball)),
+            LIM, PARAMS_PRODUCT, ball_path=_free_ball_path(ball_p, ball_v, c, obstacles))
+        ic = Interceptor(PARAMS_PRODUCT, LIM, mode)  # type: ignore[arg-type]
+        run = simulate_possession(ic, robot0, ball_p, ball_v, c, obstacles, noise, seed + 1000 + i)
+        out.append((bound, run, bool(obstacles)))
+    return out
+
+
+def _figures(batch: list[tuple[float, Possession, bool]]) -> tuple[float, np.ndarray]:
+    ratios = np.array([run.t / bound for bound, run, _ in batch if run.t is not None])
+    return len(ratios) / len(batch), ratios
+
+
+@pytest.fixture(scope="module")
+def table4_planned() -> Run:
+    return table4("planned")
+
+
+def test_table4_planned_is_faster_than_ipng_and_tracking(table4_runs, table4_planned,
+                                                         capsys) -> None:
+    run = table4_planned
+    assert run.contact is not None and run.t_done is not None
+    t, rel_speed, bearing, mode_at_contact = run.contact
+    with capsys.disabled():
+        print(f"\nTable 4, planned : done {run.t_done:.2f} s, contact at {t:.2f} s,"
+              f" |Δv| {rel_speed:.2f} m/s, bearing {bearing:+.3f} rad")
+    assert mode_at_contact is InterceptionMode.BRAKING  # the closing law brought it in
+    assert rel_speed < DELTA_V and abs(bearing) < FLIPPER_HALF_ANGLE
+    assert run.peak_wheel_ratio <= 1.0 + 1e-9
+    for other in ("ipng", "tracking"):
+        assert t < table4_runs[other].contact[0] - 0.5, other
+        assert run.t_done < table4_runs[other].t_done, other
+    seq = [m for m, _ in run.modes]
+    assert seq == [InterceptionMode.PLANNED, InterceptionMode.CLOSING, InterceptionMode.BRAKING,
+                   InterceptionMode.DONE]
+
+
+def test_table4_planned_with_the_ball_avoided_until_it_is_ahead() -> None:
+    """The avoidance hook of figure 12 in mode "planned": the ball is an obstacle
+    (`with_ball_as_obstacle`) until the robot is in front of it (capture ready)."""
+    avoidance = AvoidanceParams.for_robot(ROBOT)
+
+    def avoid(robot: RobotState, ball: BallState, a: np.ndarray, T_: float) -> np.ndarray:
+        d = ball.v / np.hypot(*ball.v)
+        r = robot.p - ball.p
+        ready = r @ d > 0.3 and abs(r @ np.array([-d[1], d[0]])) < r @ d
+        obstacles = with_ball_as_obstacle([], ball.p, ball.v, ROBOT.ball_radius_m, ready)
+        return avoid_acceleration(robot.p, robot.v, a, obstacles, avoidance, T_).command_world
+
+    ball_p = np.array([-1.0, -3.0]) - PARAMS.d_i_m * U45
+    run = simulate(Interceptor(PARAMS, LIM, "planned", avoid=avoid),
+                   (-2.0, -2.0, 0.0, 0.0, 0.0, 0.0), ball_p, np.array([0.7, 0.7]),
+                   PARAMS.ball.deceleration_m_s2)
+    assert run.contact is not None and run.t_done is not None
+    _, rel_speed, bearing, mode_at_contact = run.contact
+    assert mode_at_contact is InterceptionMode.BRAKING
+    assert rel_speed < DELTA_V and abs(bearing) < FLIPPER_HALF_ANGLE
+    assert run.peak_wheel_ratio <= 1.0 + 1e-9
+
+
+@pytest.fixture(scope="module")
+def possession_batches() -> dict[str, list[tuple[float, Possession, bool]]]:
+    return {mode: _possession_batch(mode, 30) for mode in ("planned", "ipng")}
+
+
+def test_planned_mode_gains_possession_near_the_bound(possession_batches, capsys) -> None:
+    """30 seeded product cases (8 with a bounce), perception-like noise ("estimator"): success
+    and time to possession over the bound, planned vs IPNG. The bound is computed on the ball's
+    actual path (bounces included), so it is a true lower bound: no ratio below 1."""
+    figures = {mode: _figures(batch) for mode, batch in possession_batches.items()}
+    with capsys.disabled():
+        for mode, (success, r) in figures.items():
+            print(f"\npossession / bound, {mode:8s}: success {success:.0%}, median"
+                  f" {np.median(r):.2f}, p10 {np.percentile(r, 10):.2f}, p90"
+                  f" {np.percentile(r, 90):.2f}, range {r.min():.2f}-{r.max():.2f}")
+    planned = possession_batches["planned"]
+    success, ratios = figures["planned"]
+    assert success >= 0.95
+    assert float(ratios.min()) >= 1.0
+    assert float(np.median(ratios)) < 2.05
+    assert float(np.median(ratios)) < float(np.median(figures["ipng"][1])) - 0.1
+    assert figures["planned"][0] >= figures["ipng"][0]
+    assert all(run.peak_wheel_ratio <= 1.0 + 1e-9 for _, run, _ in planned)  # within limits
+    touched_first_outside = sum(1 for _, run, _ in planned
+                                if run.first_touch is not None and not run.first_touch[1])
+    assert touched_first_outside <= 1  # the ball meets the front, through I
+    assert sum(b for _, _, b in planned) >= 5  # bounces are in the set

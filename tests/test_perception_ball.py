@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pytest
 
-from mermaid_lite.config import BallConfig, NoiseConfig
+from mermaid_lite.config import BallConfig, NoiseConfig, RobotConfig
 from perception.ball import BallEstimator, roll, to_world
 from primitives.kinematics import B
 
@@ -225,3 +225,108 @@ def test_lost_ball_is_reported_none_and_found_again() -> None:
     position_error, velocity_error = errors(rows[times > found + 0.4])
     assert np.max(position_error) < 0.06
     assert rms(velocity_error) < 0.15
+
+
+# ---------------------------------------------------------------------------------------------
+# A ball at the robot's front face (dribbling): the held-ball model
+
+
+ROBOT = RobotConfig()
+R_F = ROBOT.ball_holding_distance_m
+
+
+def robot_pushing(t: float, accel: float = 0.4, brake_at: float = math.inf,
+                  brake: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Robot pose and world velocity: from rest along a heading of 0.3 rad, accelerating at
+    `accel` (m/s²), then from `brake_at` decelerating at `brake` (m/s²) to rest."""
+    heading = np.array([math.cos(0.3), math.sin(0.3)])
+    if t <= brake_at:
+        s, v = 0.5 * accel * t * t, accel * t
+    else:
+        v0, tb = accel * brake_at, t - brake_at
+        tb = min(tb, v0 / brake)
+        s, v = 0.5 * accel * brake_at**2 + v0 * tb - 0.5 * brake * tb * tb, v0 - brake * tb
+    p = np.array([-1.0, 0.5]) + s * heading
+    return np.array([*p, 0.3]), np.array([*(v * heading), 0.0])
+
+
+def held_run(seed: int, duration_s: float, robot_config: RobotConfig | None = ROBOT,
+             ball_at: Callable[[float, np.ndarray], np.ndarray] | None = None,
+             outliers: Sequence[float] = (), **motion: float
+             ) -> tuple[np.ndarray, BallEstimator]:
+    """A robot pushing the ball at its face (or `ball_at(t, pose)`), seen by its camera.
+
+    Localisation errors are correlated over ~0.25 s, as measured in the pipeline, and the
+    estimator is given the ERRONEOUS pose, as perception is. Rows: t, true ball (p, v), the
+    estimate (p, v), the estimated robot-ball distance, the true one.
+    """
+    rng = np.random.default_rng(seed)
+    est = BallEstimator(BALL, NOISE, robot_config)
+    keep, pose_error, rows = math.exp(-FRAME_S / 0.25), np.zeros(3), []
+    for i in range(round(duration_s / OUTPUT_S) + 1):
+        t = i * OUTPUT_S
+        pose, velocity = robot_pushing(t, **motion)
+        ball = (pose[:2] + R_F * np.array([math.cos(pose[2]), math.sin(pose[2])])
+                if ball_at is None else ball_at(t, pose))
+        ball_v = (velocity[:2] if ball_at is None
+                  else (ball_at(t + 1e-4, robot_pushing(t + 1e-4, **motion)[0]) - ball) / 1e-4)
+        if i % round(FRAME_S / OUTPUT_S) == 0:
+            pose_error = keep * pose_error + math.sqrt(1 - keep**2) * rng.normal(0, POSE_SIGMA)
+            d = B(pose[2]).T @ (ball - pose[:2])
+            sigma = NOISE.camera.ball_sigma0_m + NOISE.camera.ball_sigma_per_m * np.hypot(*d)
+            detection = d + rng.normal(0.0, sigma, 2)
+            if any(abs(t - o) < 1e-9 for o in outliers):
+                detection = detection + np.array([0.07, 0.0])  # 5 sigma off, once
+            est.update(detection, pose + pose_error, POSE_SIGMA, t, velocity)
+        state = est.estimate(t)
+        assert state is not None
+        believed = pose[:2] + pose_error[:2]  # where the robot thinks it is
+        rows.append(np.r_[t, ball, ball_v, state.position, state.velocity,
+                          np.hypot(*(state.position - believed)), np.hypot(*(ball - pose[:2]))])
+    return np.array(rows), est
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pushed_ball_is_followed_without_lag(seed: int) -> None:
+    """A ball pushed from rest at 0.4 m/s²: without the face the model holds it at rest and the
+    estimate falls centimetres behind (the dribbler then backed away from it); with it the
+    distance the robot computes carries the camera's noise only."""
+    rows, est = held_run(seed, 4.0)
+    plain, _ = held_run(seed, 4.0, robot_config=None)
+    later = rows[:, 0] > 0.5
+    distance_error = rows[later, 9] - rows[later, 10]
+    _, velocity_error = errors(rows[later])
+    assert abs(float(np.mean(distance_error))) < 0.003
+    assert rms(distance_error) < 0.006
+    assert rms(velocity_error) < 0.03
+    assert est.kicks == 0
+    plain_error = plain[later, 9] - plain[later, 10]
+    assert rms(plain_error) > 2.0 * rms(distance_error)  # what the face changes
+
+
+def test_ball_rolling_ahead_of_a_braking_robot_is_let_go() -> None:
+    """The face cannot pull: a robot braking at 1 m/s² leaves the ball to roll on at C_rr g."""
+    def ball_at(t: float, pose: np.ndarray) -> np.ndarray:
+        heading = np.array([math.cos(0.3), math.sin(0.3)])
+        p0 = robot_pushing(0.0)[0][:2] + R_F * heading
+        if t <= 1.0:
+            return p0 + 0.2 * t * t * heading
+        v0, tb = 0.4, min(t - 1.0, 0.4 / DECELERATION)
+        return p0 + (0.2 + v0 * tb - 0.5 * DECELERATION * tb * tb) * heading
+
+    rows, est = held_run(3, 3.0, ball_at=ball_at, brake_at=1.0, brake=1.0)
+    after = rows[:, 0] > 1.6  # the ball well ahead of the face
+    _, velocity_error = errors(rows[after])
+    position_error, _ = errors(rows[after])
+    assert rms(velocity_error) < 0.04
+    assert np.max(position_error) < 0.03
+    assert np.min(rows[after, 10]) > R_F + 0.05  # it did get away from the face
+
+
+def test_one_outlier_at_the_face_is_not_a_kick() -> None:
+    """One detection 7 cm off a held ball (seen once in 250 frames in the pipeline) is dropped:
+    explained as a kick it had sent the estimate away at 2 m/s."""
+    rows, est = held_run(4, 3.0, outliers=(2.0,))
+    assert est.kicks == 0
+    _, velocity_error = errors(rows[rows[:, 0] > 0.5])
+    assert np.max(velocity_error) < 0.1

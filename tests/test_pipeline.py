@@ -41,7 +41,8 @@ def test_a_run_writes_a_recording_with_the_robot_and_plots(table1_run):
     for expected in ("/field/lines", "/world/robots/blue_1", "/world/trails/blue_1",
                      "/estimate/blue_1/pose", "/plots/blue_1/wheels/applied",
                      "/plots/blue_1/wheels/setpoint", "/plots/blue_1/command/velocity",
-                     "/plots/blue_1/period/T"):
+                     "/plots/blue_1/period/T", "/plots/blue_1/mode",
+                     "/estimate/blue_1/markers"):
         assert expected in paths, sorted(paths)
 
 
