@@ -149,6 +149,7 @@ class Command(Message, frozen=True, kw_only=True):
     behaviour: str
     primitive: str = ""  # the navigation primitive (or mode) the action used
     status: Literal["running", "success", "failure"] = "running"  # the action's, after this step
+    avoiding: bool = False  # obstacle avoidance changed the primitive's command
     markers: dict[str, Vec2] = {}  # named world-frame points for the viewer (e.g. the goal)
 
 

@@ -194,9 +194,10 @@ class RerunSink:
         name = robot_name(team, robot_id)
         self.stream.log(f"plots/{name}/command/{message.kind}", rr.Scalars(message.value))
         self.stream.log(f"plots/{name}/period/T", rr.Scalars(1e3 * message.period_s))
-        if self._modes.get(name) != message.primitive:
-            self._modes[name] = message.primitive
-            self.stream.log(f"plots/{name}/mode", rr.StateChange(state=message.primitive))
+        mode = message.primitive + (" (avoiding)" if message.avoiding else "")
+        if self._modes.get(name) != mode:
+            self._modes[name] = mode
+            self.stream.log(f"plots/{name}/mode", rr.StateChange(state=mode))
         if message.markers:
             self.stream.log(f"estimate/{name}/markers", rr.Points2D(
                 list(message.markers.values()), labels=list(message.markers), radii=0.06,

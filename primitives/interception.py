@@ -1068,13 +1068,15 @@ class Interceptor:
         PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
         wheel limits, α with what is left; the heading turns early to ∠(-d), the bearing of the
         ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
-        (3.15), allowed up to the planning's turn_coupling_m_s2). Back to PLANNED from the hold
-        if the ball is lost (farther than R_f + release_m, or off the front: bearing beyond
-        hold_bearing_tol_rad for closing_exit_ticks ticks). CLOSING, once on
-        the closing curve and facing the ball: `closing_acceleration` along and across the
-        ball's path, facing λ(t). BRAKING at u ≤ R_f + contact_tol: (4.23) at K while the
-        robot moves away from the ball (the ball presses on the front face), at no more than
-        0.8 C_rr g while it pushes the ball (the ball would roll off a harder braking).
+        (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on the ball's
+        path within closing_entry_m and facing it (`on_closing_curve`): `closing_acceleration`
+        along and across the path, facing λ(t) (filtered), α first; back to PLANNED if the
+        state leaves the curve. BRAKING at u ≤ R_f + contact_tol_m: (4.23) at C_rr g +
+        hold_extra_decel for hold_gentle_s, then at K, while the robot moves away from the ball
+        (the ball presses on the front face); at no more than 0.8 C_rr g while it pushes the
+        ball (a harder braking would let it roll off). From the hold back to PLANNED if the ball
+        is lost: farther than R_f + release_m, or off the front (bearing beyond
+        hold_bearing_tol_rad for closing_exit_ticks ticks).
         """
         prm, pl, lim = self.params, self.params.planning, self.limits
         r_f, v_c = prm.holding_distance_m, prm.contact_speed_m_s

@@ -58,6 +58,7 @@ class ChassisCommand:
     priority: Priority = "none"
     primitive: str = ""
     markers: dict[str, tuple[float, float]] = field(default_factory=dict)  # world frame, viewer
+    avoiding: bool = False  # obstacle avoidance changed the primitive's command
 
 
 class PrimitiveAction(abc.ABC):
@@ -214,9 +215,8 @@ class AvoidObstacles(PrimitiveAction):
                                                      goal=goal)
             linear = robot_acceleration(result.command_world, theta, omega, v_robot)
         self.unreachable = result.unreachable
-        primitive = command.primitive + ("+avoiding" if result.active else "")
         return dataclasses.replace(command, value=np.array([*linear, command.value[2]]),
-                                   primitive=primitive)
+                                   avoiding=result.active)
 
 
 def _stop(beliefs: Beliefs, priority: Priority, primitive: str) -> ChassisCommand:

@@ -71,6 +71,6 @@ class NavigationNode(RobotNode):
             value=tuple(float(x) for x in command.value), priority=command.priority,
             period_s=decision.period_s, action=decision.action,
             behaviour=self.runtime.behaviour.name, primitive=command.primitive,
-            status=decision.status.value,
+            status=decision.status.value, avoiding=command.avoiding,
             markers=command.markers,
         ))]
