@@ -65,6 +65,13 @@ class ActuatorDriver:
         self._cmd: Command | None = None
         self._received = 0.0
 
+    def measured(self, wheel_speeds_rad_s: np.ndarray) -> None:
+        """Before the first command, start from the wheel speeds the encoders measure (a robot
+        that is already moving is then slowed within the limits, not stopped in one step)."""
+        if self._cmd is None:
+            chassis = self._r * np.linalg.pinv(self._j) @ np.asarray(wheel_speeds_rad_s)
+            self._u = self._limit(chassis, self._speed_max, "none")
+
     def command(self, cmd: Command, now: float) -> bool:
         """Hand in a command received at `now`; one older than the command in use is ignored."""
         if self._cmd is not None and cmd.tick < self._cmd.tick:

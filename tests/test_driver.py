@@ -245,3 +245,17 @@ def test_a_command_older_than_the_one_in_use_is_ignored():
     out = run(driver, 1, 3)[-1]
     assert out.command_tick == 10
     assert chassis(ROBOT3, out.speeds_rad_s)[0] > 0.0
+
+
+def test_a_robot_started_in_motion_is_slowed_within_the_limits_not_stopped_at_once():
+    robot = RobotConfig()
+    driver = ActuatorDriver(robot, 0.01, 0.12)
+    moving = np.array([10.0, -5.0, -5.0])  # rad/s, from the encoders
+    driver.measured(moving)
+    first = driver.step(0.01).speeds_rad_s
+    assert np.max(np.abs(first - moving)) <= robot.max_wheel_accel_rad_s2 * 0.01 + 1e-9
+    assert np.all(np.abs(first) < np.abs(moving))
+    driver.command(Command(tick=1, t=0.01, kind="velocity", value=(0.0, 0.0, 0.0),
+                           period_s=0.04, action="", behaviour=""), 0.01)
+    driver.measured(np.zeros(3))  # ignored once commands arrive
+    assert np.allclose(driver.step(0.02).speeds_rad_s, first, atol=robot.max_wheel_accel_rad_s2 * 0.01)

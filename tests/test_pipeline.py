@@ -74,7 +74,7 @@ RECEIVERS = {
     "end": ["blue/1/localisation", "blue/1/perception", "blue/1/navigation", "blue/1/actuator",
             "recorder"],
     "truth": ["recorder"],
-    "robot/blue/1/sensors/odometry": ["blue/1/localisation"],
+    "robot/blue/1/sensors/odometry": ["blue/1/localisation", "blue/1/actuator"],
     "robot/blue/1/sensors/fix": ["blue/1/localisation"],
     "robot/blue/1/sensors/camera": ["blue/1/perception"],
     "robot/blue/1/pose": ["blue/1/perception", "blue/1/navigation", "recorder"],
