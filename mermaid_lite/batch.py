@@ -275,6 +275,65 @@ def avoid_summary(rows: list[dict[str, Any]]) -> list[str]:
                         "(moving ones ignored), inflated by the robot's size and the margin."]
 
 
+def dribble_cases(n: int, seed: int, method: str) -> list[Case]:
+    """The ball between the flippers of a robot with any heading, its goal 3-6 m away in any
+    direction, 1-10 obstacles near the ball's straight path, 30 % of them crossing it."""
+    rng = np.random.default_rng(seed)
+    robot = RobotConfig()
+    margin = 0.10
+    cases = []
+    while len(cases) < n:
+        theta = rng.uniform(-math.pi, math.pi)
+        ball = rng.uniform(-1, 1, 2) * np.array(FIELD_HALF) * 0.7
+        start = ball - robot.ball_holding_distance_m * _unit(theta)
+        goal = ball + rng.uniform(3.0, 6.0) * _unit(rng.uniform(-math.pi, math.pi))
+        if np.any(np.abs(goal) > FIELD_HALF):
+            continue
+        sweep = robot.ball_holding_distance_m + robot.footprint_radius_m + margin
+        obstacles = _layout(rng, ball, goal, sweep + 0.2, 0.3)
+        static = [(p, r + sweep) for p, v, r in obstacles if not v.any()]
+        shortest = shortest_path_length(ball, goal, static)
+        overrides = (f"robot.pose={_toml([*start, theta])}", f"ball.position={_toml(ball)}",
+                     f"goal.position={_toml(goal)}", _obstacles_toml(obstacles),
+                     f"avoidance.method={method}", f"avoidance.safety_margin_m={margin}",
+                     f"duration_s={round(6.0 * float(np.linalg.norm(goal - ball)) + 10.0, 1)}",
+                     "end_after_success_s=0.5")
+        cases.append(Case(overrides, {"obstacles": len(obstacles),
+                                      "moving": sum(bool(v.any()) for _, v, _ in obstacles),
+                                      "reachable": math.isfinite(shortest),
+                                      "shortest_m": shortest,
+                                      "straight_m": float(np.linalg.norm(goal - ball))}))
+    return cases
+
+
+def dribble_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
+    clearance, margin = m.get("min_clearance_m"), m.get("safety_margin_m", 0.10)
+    path, shortest = m.get("ball_path_length_m"), case.facts["shortest_m"]
+    return {"time_s": m.get("time_s"), "ball_lost": m.get("ball_lost"),
+            "min_clearance_m": clearance,
+            "violation": clearance is not None and clearance < margin - VIOLATION_SLACK_M,
+            "ratio": path / shortest if m.get("success") and math.isfinite(shortest) else None,
+            "collisions": m.get("collisions")}
+
+
+def dribble_summary(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["| variant | ball at goal (reachable) | ball lost | clearance violations | "
+             "collisions (runs) | ball path / shortest p10/p50/p90 | time (s) p50 |",
+             "|---|---|---|---|---|---|---|"]
+    for variant, mine in _by_variant(rows):
+        reachable = [r for r in mine if r["reachable"]]
+        lines.append(f"| {variant} | {_rate(sum(r['success'] for r in reachable), len(reachable))}"
+                     f" | {_rate(sum(bool(r['ball_lost']) for r in mine), len(mine))} | "
+                     f"{sum(r['violation'] for r in mine)} | "
+                     f"{sum(1 for r in mine if r['collisions'])} | "
+                     f"{_percentiles([r['ratio'] for r in mine])} | "
+                     f"{_median([r['time_s'] for r in mine if r['success']])} |")
+    return lines + ["", f"Clearance counts the robot's and the ball's surfaces; a violation is "
+                        f"below the margin minus {100 * VIOLATION_SLACK_M:.0f} cm. Shortest: the "
+                        "ball's, around the static obstacles inflated by the disc the robot "
+                        "sweeps about it and the margin."]
+
+
 def _by_variant(rows: list[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
     return [(v, [r for r in rows if r["variant"] == v])
             for v in dict.fromkeys(r["variant"] for r in rows)]
@@ -297,6 +356,9 @@ BATCHES = {
                            "time to possession / minimum-time bound"),
     "avoid": BatchKind("avoid_figure32.toml", avoid_cases, ("thesis", "potential"),
                        avoid_row, avoid_summary, "path length / shortest collision-free path"),
+    "dribble": BatchKind("dribble_table5.toml", dribble_cases, ("thesis", "potential"),
+                         dribble_row, dribble_summary,
+                         "ball path length / shortest collision-free path"),
 }
 
 

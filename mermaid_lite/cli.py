@@ -148,16 +148,17 @@ def build_parser() -> argparse.ArgumentParser:
         description="Draw random initial conditions (seeded), run each as a scenario through "
                     "real processes in lockstep, and write DIR/results.csv, DIR/summary.md "
                     "(also printed) and DIR/batch.png.")
-    batch.add_argument("kind", choices=("intercept", "avoid"),
+    batch.add_argument("kind", choices=("intercept", "avoid", "dribble"),
                        help="intercept: ball 0.3-3 m/s any direction, robot within 6 m, any "
                             "heading and speed up to 1 m/s, a quarter with a bounce; avoid: "
-                            "1-10 obstacles near the path, 30 %% crossing it at up to 2 m/s")
+                            "1-10 obstacles near the path, 30 %% crossing it at up to 2 m/s; "
+                            "dribble: the same around the ball's path to a goal 3-6 m away")
     batch.add_argument("--runs", type=int, default=200, help="runs per variant (default: %(default)s)")
     batch.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     batch.add_argument("--seed", type=int, default=1, help="case generator seed (default: %(default)s)")
     batch.add_argument("--variant", action="append", default=[], metavar="NAME",
-                       help="only these variants (intercept: ipng, tracking; avoid: thesis, "
-                            "potential); default: all")
+                       help="only these variants (intercept: planned, ipng, tracking; avoid "
+                            "and dribble: thesis, potential); default: all")
 
     record = commands.add_parser(
         "record", help="record a run to rerun and metrics",

@@ -95,6 +95,7 @@ has hysteresis; (4.51) keeps a gap to a coasting ball; the orbit also respects t
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -879,13 +880,20 @@ class DribbleCommand:
     wheel_accels: Vector  # rad/s², one per wheel, within the limits
 
 
+Steering = Callable[[Vector, Vector, Vector, float], Vector]
+
+
 class Dribbler:
     """Drives the ball to a goal by pushing it (section 4.3): configure once, `step` per tick."""
 
     def __init__(
-        self, robot: RobotConfig, ball: BallConfig, params: DribbleParams = DribbleParams()
+        self, robot: RobotConfig, ball: BallConfig, params: DribbleParams = DribbleParams(),
+        steer: Steering | None = None,
     ) -> None:
+        """`steer`, if given, is obstacle avoidance acting on the ball's motion (section 5.5):
+        (p_b, v_b, desired ball acceleration f/m_b, T) -> a safe one, world frame."""
         self._robot, self._ball, self._params = robot, ball, params
+        self._steer = steer
         self.limits = admissible_ball_motion(robot, ball, params.design)
         self._J = wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
         self._R_f = robot.ball_holding_distance_m
@@ -921,6 +929,8 @@ class Dribbler:
         self._arrived = to_goal <= (2.0 if self._arrived else 1.0) * p.goal_tolerance_m
         f = (np.zeros(2) if self._arrived
              else object_force(p_b, v_b, p_g, lam, ball, p.friction_speed_m_s))
+        if self._steer is not None and not self._arrived:  # (5.5): avoid with the ball's motion
+            f = ball.mass_kg * self._steer(p_b, v_b, f / ball.mass_kg, T)
         sigma_f = force_noise(lam, ball.mass_kg, p.noise)
         self._direction = filter_direction(self._direction, f, sigma_f,
                                            p.design.turn_rate_rad_s, T, p.direction_force_n, theta)

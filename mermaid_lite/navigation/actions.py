@@ -19,7 +19,8 @@ import numpy as np
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
-from mermaid_lite.scenario import Goal, InterceptParams, StabilizeParams, TrackParams
+from mermaid_lite.scenario import (AvoidanceSpec, Goal, InterceptParams, StabilizeParams,
+                                   TrackParams)
 from primitives import avoidance, potential_fields
 from primitives.avoidance import AvoidanceParams
 from primitives.potential_fields import PotentialFieldParams
@@ -162,6 +163,19 @@ class GoToPosture(PrimitiveAction):
         return Status.RUNNING if self._held_since is None else Status.SUCCESS
 
 
+def avoider_for(method: str, robot: RobotConfig, safety_margin_m: float, *,
+                dribbling: bool = False) -> tuple[Any, AvoidanceParams | PotentialFieldParams]:
+    """The avoider module of a method (chapter 5 or potential fields) and its parameters, for
+    the robot alone or, dribbling, for the ball it steers (section 5.5)."""
+    if method == "potential":
+        radius = (robot.ball_holding_distance_m + robot.footprint_radius_m if dribbling
+                  else robot.body_radius_m)
+        return potential_fields, PotentialFieldParams(body_radius_m=radius,
+                                                      safety_margin_m=safety_margin_m)
+    make = AvoidanceParams.for_dribbling if dribbling else AvoidanceParams.for_robot
+    return avoidance, make(robot, safety_margin_m=safety_margin_m)
+
+
 class AvoidObstacles(PrimitiveAction):
     """Any primitive action with reactive obstacle avoidance (chapter 5) wrapped around it.
 
@@ -174,15 +188,7 @@ class AvoidObstacles(PrimitiveAction):
                  safety_margin_m: float) -> None:
         self.inner = inner
         self.name = inner.name
-        self.avoider: Any
-        self.params: AvoidanceParams | PotentialFieldParams
-        if method == "potential":
-            self.avoider = potential_fields
-            self.params = PotentialFieldParams(body_radius_m=robot.body_radius_m,
-                                               safety_margin_m=safety_margin_m)
-        else:
-            self.avoider = avoidance
-            self.params = AvoidanceParams.for_robot(robot, safety_margin_m=safety_margin_m)
+        self.avoider, self.params = avoider_for(method, robot, safety_margin_m)
         self.unreachable = False
 
     def initialise(self, beliefs: Beliefs) -> None:
@@ -272,6 +278,17 @@ class InterceptBall(PrimitiveAction):
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s)
         p_i = command.diagnostics.p_i
+        import os, json  # DEBUG-DUMP (temporary)
+        if os.environ.get("MERMAID_DEBUG_DUMP"):
+            dg = command.diagnostics
+            with open(os.environ["MERMAID_DEBUG_DUMP"], "a") as f:
+                f.write(json.dumps({"t": beliefs.t, "pose": beliefs.pose.tolist(),
+                    "vel": beliefs.velocity.tolist(), "bp": ball.p.tolist(), "bv": ball.v.tolist(),
+                    "ba": ball.a.tolist(), "seen": beliefs.ball is not None,
+                    "sigma": None if beliefs.ball is None else beliefs.ball.sigma,
+                    "cmd": list(command.value), "mode": command.mode.value,
+                    "t_meet": dg.t_meet, "target": dg.target, "p_i": dg.p_i.tolist(),
+                    "obs": [list(o.position) + [o.radius] for o in beliefs.obstacles]}) + "\n")
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,
                               markers={"interception point": (float(p_i[0]), float(p_i[1]))})
@@ -290,9 +307,22 @@ class DribbleBall(PrimitiveAction):
 
     name = "dribble_ball"
 
-    def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig) -> None:
+    def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig,
+                 avoidance: AvoidanceSpec) -> None:
         self.goal = np.asarray(goal, dtype=float)
-        self.dribbler = Dribbler(robot, ball)
+        self._obstacles: tuple[ObstacleEstimate, ...] = ()
+        steer = None
+        if avoidance.method != "none":  # (5.5): the ball is steered, with the larger radius
+            avoider, params = avoider_for(avoidance.method, robot, avoidance.safety_margin_m,
+                                          dribbling=True)
+            goal_xy = self.goal
+
+            def steer(p_b: np.ndarray, v_b: np.ndarray, a_b: np.ndarray, T: float) -> np.ndarray:
+                if not self._obstacles:
+                    return a_b
+                return avoider.avoid_acceleration(p_b, v_b, a_b, self._obstacles, params, T,
+                                                  goal=goal_xy).command_world
+        self.dribbler = Dribbler(robot, ball, steer=steer)
         self._arrived = False
 
     def initialise(self, beliefs: Beliefs) -> None:
@@ -301,6 +331,7 @@ class DribbleBall(PrimitiveAction):
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
         if beliefs.ball is None:
             return _stop(beliefs, "none", "no ball")
+        self._obstacles = beliefs.obstacles
         command = self.dribbler.step(
             DribbleRobot(pose=beliefs.pose, velocity=beliefs.velocity),
             DribbleBallState(position=np.array(beliefs.ball.position),

@@ -59,5 +59,5 @@ def task_action(entry: RosterEntry, robot: RobotConfig, ball: BallConfig) -> Pri
     if entry.task == "intercept":
         return InterceptBall(entry.intercept, robot, ball)
     if entry.task == "dribble" and entry.goal is not None:
-        return DribbleBall(np.asarray(entry.goal.xy, dtype=float), robot, ball)
+        return DribbleBall(np.asarray(entry.goal.xy, dtype=float), robot, ball, entry.avoidance)
     return None
