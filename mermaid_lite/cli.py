@@ -16,10 +16,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import re
 import sys
 from pathlib import Path
 
 from mermaid_lite.config import ConfigError, RobotConfig, load
+from mermaid_lite.scenario import TEAM_PATTERN
 from mermaid_lite.transport import DEFAULT_ENDPOINT, ROBOT_NODES, RunAddress
 
 NODE_CLASSES = {
@@ -52,10 +54,24 @@ def _set_option(parser: argparse.ArgumentParser) -> None:
                              "(repeatable)")
 
 
+def _team(text: str) -> str:
+    if not re.fullmatch(TEAM_PATTERN, text):
+        raise argparse.ArgumentTypeError(f"{text!r}: lower-case letters, digits and '_'")
+    return text
+
+
+def _robot_id(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 99:
+        raise argparse.ArgumentTypeError(f"{value}: robot ids go from 1 to 99")
+    return value
+
+
 def _robot_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--team", default="blue", help="team name (default: %(default)s)")
-    parser.add_argument("--id", type=int, default=1, dest="robot_id",
-                        help="robot number within the team (default: %(default)s)")
+    parser.add_argument("--team", type=_team, default="blue",
+                        help="team name (default: %(default)s)")
+    parser.add_argument("--id", type=_robot_id, default=1, dest="robot_id",
+                        help="robot number within the team, 1-99 (default: %(default)s)")
     parser.add_argument("--robot-config", type=Path, default=None, metavar="FILE",
                         help="robot TOML (default: the robot the world simulates)")
 

@@ -31,7 +31,8 @@ from mermaid_lite.config import (
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
-TeamName = Annotated[str, msgspec.Meta(pattern=r"^[a-z][a-z0-9_]*$", max_length=32)]
+TEAM_PATTERN = r"[a-z][a-z0-9_]{0,31}"
+TeamName = Annotated[str, msgspec.Meta(pattern=f"^{TEAM_PATTERN}$")]
 RobotId = Annotated[int, msgspec.Meta(ge=1, le=99)]
 Clock = Literal["lockstep", "realtime"]
 Task = Literal["stabilize", "track", "intercept", "dribble", "avoid"]
