@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
+from primitives.avoidance import AvoidanceParams
 from primitives.interception import (BallState, InterceptionParams, RobotState,
                                      min_intercept_time, predict_ball)
 from primitives.kinematics import B
@@ -289,7 +290,7 @@ def dribble_cases(n: int, seed: int, method: str) -> list[Case]:
         goal = ball + rng.uniform(3.0, 6.0) * _unit(rng.uniform(-math.pi, math.pi))
         if np.any(np.abs(goal) > FIELD_HALF):
             continue
-        sweep = robot.ball_holding_distance_m + robot.footprint_radius_m + margin
+        sweep = AvoidanceParams.for_dribbling(robot).body_radius_m + margin  # (5.5)
         obstacles = _layout(rng, ball, goal, sweep + 0.2, 0.3)
         static = [(p, r + sweep) for p, v, r in obstacles if not v.any()]
         shortest = shortest_path_length(ball, goal, static)

@@ -9,8 +9,17 @@ velocity at zero, so a resting ball stays exactly at rest; only a kick moves it.
 Kicks and bounces (f != 0, unknown): a detection whose normalised innovation exceeds KICK_GATE
 means the velocity changed. The last KICK_WINDOW detections are re-filtered with a velocity
 impulse (KICK_SIGMA_M_S) inserted before each of them in turn, and the onset that explains them
-best is kept: the new velocity is then estimated from every detection since the kick. A newly
-seen ball starts at rest and is found moving the same way.
+best is kept: the new velocity is then estimated from every detection since the kick.
+
+A newly seen ball (track initiation, `_initiate`): its velocity is unknown, not zero. Its first
+detections (up to INIT_FRAMES) are fitted by weighted least squares with a constant velocity
+(`fit_track`; the friction's lag over the window, C_rr g times the mean age of the detections,
+is taken off the speed). Until that velocity is significant (chi-square of v against its
+covariance beyond INIT_GATE) the ball is reported at rest at the fitted position; once it is,
+the filter starts from the fit (position, velocity and their covariance), so that a rolling
+ball is found moving as soon as the data can tell (a 1 m/s ball 1.5 m away: 4-5 frames, against
+9 when a new ball was started at rest and found moving by the kick search). A ball still not
+significantly moving after INIT_FRAMES is at rest (velocity exactly zero, as before).
 
 Held ball (a robot given): a ball seen in the robot's flipper channel close to its front face
 (`Contact.of`) meets a unilateral constraint: its centre cannot come closer to the robot, along
@@ -80,6 +89,8 @@ CONTACT_SIGMA_M_S = 0.02  # m/s: odometry's velocity error (~7 mm/s) plus the co
 FACE_SIGMA_M = 0.003  # m: where the ball's centre sits against the face (compliance, geometry)
 LOCALISATION_CORRELATION_S = 0.25  # s: the pose error's correlation time (0.44 after 0.2 s)
 TOUCH_SIGMAS = 2.0  # a ball estimated within this many sigma ahead of the face touches it
+INIT_FRAMES = 8  # a new ball's velocity is decided within this many detections (0.32 s)
+INIT_GATE = 13.8  # chi-square, 2 dof, 99.9 %: a new ball's fitted velocity is real motion
 
 H_POSITION = np.eye(2, 4)  # the camera observes the position of [p, v]
 
@@ -138,6 +149,45 @@ def roll(x: Array, dt: float, deceleration: float) -> tuple[Array, Array]:
     F[0:2, 2:4] = dt * (np.eye(2) - 0.5 * shrink * across)
     F[2:4, 2:4] = np.eye(2) - shrink * across
     return np.concatenate([p + v * dt * (1.0 - 0.5 * shrink), v * (1.0 - shrink)]), F
+
+
+def fit_track(detections: list[tuple[float, Array, Array, Array]], deceleration: float
+              ) -> tuple[Array, Array]:
+    """[p, v] at the last detection's time and its covariance, fitted to (t, z, R, S) detections
+    by generalised least squares with a constant velocity.
+
+    R: the detection's own noise (the camera's); S: the localisation's share (its position and
+    heading errors, `to_world`), which is not white: between detections i and j it is correlated by
+    exp(-|t_i - t_j| / LOCALISATION_CORRELATION_S) (module docstring), so a pose error common
+    to the window moves the fitted position but not the velocity. One detection: the position,
+    v unknown (covariance KICK_SIGMA_M_S²). The fitted v is the mean over the window: the
+    friction's loss since the window's mean time (C_rr g times it, along v) is taken off, which
+    the EKF would otherwise have to unlearn.
+    """
+    n = len(detections)
+    t_last = detections[-1][0]
+    times = np.array([d[0] for d in detections])
+    H = np.vstack([np.hstack([np.eye(2), (t - t_last) * np.eye(2)]) for t in times])
+    z = np.concatenate([d[1] for d in detections])
+    C = np.zeros((2 * n, 2 * n))
+    roots = [np.linalg.cholesky(d[3] + 1e-12 * np.eye(2)) for d in detections]
+    for i in range(n):
+        C[2 * i:2 * i + 2, 2 * i:2 * i + 2] += detections[i][2]
+        for j in range(n):  # blocks rho_ij L_i L_j^T: positive semi-definite as a whole
+            rho = math.exp(-abs(times[i] - times[j]) / LOCALISATION_CORRELATION_S)
+            C[2 * i:2 * i + 2, 2 * j:2 * j + 2] += rho * roots[i] @ roots[j].T
+    W = np.linalg.inv(C)
+    info = H.T @ W @ H
+    if n < 2:
+        info[2:4, 2:4] += np.eye(2) / KICK_SIGMA_M_S**2  # one position: v is anything
+    P = np.linalg.inv(info)
+    P = 0.5 * (P + P.T)
+    x = P @ (H.T @ W @ z)
+    speed = math.hypot(x[2], x[3])
+    lag = deceleration * (t_last - float(np.mean(times)))
+    if speed > lag > 0.0:
+        x[2:4] *= (speed - lag) / speed
+    return x, P
 
 
 @dataclass(frozen=True)
@@ -203,6 +253,8 @@ class BallEstimator:
         self._frames: list[_Frame] = []  # the last KICK_WINDOW detections
         self._held = False  # the last detection was at the robot's face
         self._suspect: _Frame | None = None  # a detection off the face, not yet confirmed
+        # A new ball's first detections (t, z, R), while its velocity is being decided.
+        self._initial: list[tuple[float, Array, Array, Array]] | None = None
         self.kicks = 0  # detections explained as kicks or bounces (a diagnostic)
 
     def update(self, detection_robot_frame: Array | None, robot_pose: Array,
@@ -225,14 +277,17 @@ class BallEstimator:
         if contact is not None:  # the pose's position error is process noise at the face
             pose_sigma = np.array([0.0, 0.0, pose_sigma[2]])
         z, R = to_world(d, pose, pose_sigma, sigma_m)
-        if t - self._t > LOST_AFTER_S:
-            # A new ball: at rest until the kick search finds it moving.
-            self._x = np.concatenate([z, np.zeros(2)])
-            self._P = np.zeros((4, 4))
-            self._P[0:2, 0:2] = R
-            self._t = t
+        # Track initiation keeps the pose's error apart from the camera's (it is not white).
+        initial = (t, z, sigma_m**2 * np.eye(2), R - sigma_m**2 * np.eye(2))
+        if t - self._t > LOST_AFTER_S:  # a new ball: track initiation (module docstring)
+            self._initial = [initial]
             self._frames = []
             self._held, self._suspect = False, None
+            self._initiate()
+            return
+        if self._initial is not None:
+            self._initial.append(initial)
+            self._initiate()
             return
         latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P,
                         contact=contact)
@@ -246,6 +301,25 @@ class BallEstimator:
         self._suspect = None  # folded in, or an outlier the next detection contradicted
         self._fold(latest)
         self._held = contact is not None
+
+    def _initiate(self) -> None:
+        """Track initiation: the fit of the first detections; moving once significant."""
+        assert self._initial is not None
+        t = self._initial[-1][0]
+        x, P = fit_track(self._initial, self._deceleration)
+        v, P_v = x[2:4], P[2:4, 2:4]
+        moving = (len(self._initial) >= 2
+                  and float(v @ np.linalg.solve(P_v, v)) > INIT_GATE)
+        self._t = t
+        if moving:
+            self._x, self._P = x, P
+            self._initial = None
+            return
+        self._x = np.concatenate([x[0:2], np.zeros(2)])  # at rest, as far as can be told
+        self._P = np.zeros((4, 4))
+        self._P[0:2, 0:2] = P[0:2, 0:2]
+        if len(self._initial) >= INIT_FRAMES:
+            self._initial = None  # at rest: from now on only a kick moves it
 
     def _outside_gate(self, frame: _Frame) -> bool:
         """The detection is beyond KICK_GATE of the prediction: a kick, a bounce or an outlier."""

@@ -157,8 +157,9 @@ def unpack_obstacle(o: ObstacleInput) -> tuple[float, float, float, float, float
 class AvoidanceParams:
     """Parameters of the avoider (SI units).
 
-    body_radius_m: radius of the steered body: the robot's footprint (0.219 m on OmniSocRob);
-        when dribbling, the disc the robot sweeps while turning about the ball (`for_dribbling`).
+    body_radius_m: radius of the steered body: the robot's footprint (0.219 m on OmniSocRob;
+        `for_robot`: with the flippers, 0.345 m); when dribbling, the disc the robot sweeps
+        while turning about the ball (`for_dribbling`).
     safety_margin_m: gap kept between the body's surface and every obstacle's surface.
     slack_m: planning-only extra radius: directions are chosen tangent to discs this much wider
         than the margin needs, so that acceleration lag does not eat the margin.
@@ -215,18 +216,31 @@ class AvoidanceParams:
     def for_dribbling(cls, robot: RobotConfig, **overrides: float) -> AvoidanceParams:
         """Dribbling (5.5): the avoider steers the ball, and the robot turns about it.
 
-        The robot's centre stays at R_f from the ball's, so the robot sweeps a disc of radius
-        R_f + footprint about the ball: "the radius of the ball and the diameter of the robot"
-        (section 5.3). That is the body radius here; the margin is kept from that disc.
+        The robot's centre stays at R_f from the ball's, so its body, the disc of radius
+        `body_radius_m` (chassis and flippers, as for the robot alone) about that centre, sweeps
+        a disc of radius R_f + body_radius_m about the ball as the robot turns round it: "the
+        radius of the ball and the diameter of the robot" (section 5.3). That is the body
+        radius here; the margin is kept from that disc. (R_f + footprint, the chassis alone,
+        left the robot's body 0.126 m short wherever the robot stood between the ball and an
+        obstacle: pushing the ball away from it, it came within 4 cm of the obstacle.)
+
+        Obstacles slower than `static_speed_m_s` = 0.25 m/s are static here (the robot alone:
+        0.05 m/s). The tracker's speed estimates of static obstacles, in the pipeline: median
+        0.05, 90th percentile 0.11, up to 0.3 m/s while a track settles and 0.27 m/s after; a
+        ball at up to 0.86 m/s turns them into relative-velocity errors of 10-20 degrees, and
+        an obstacle read as moving leaves its cluster (5.3): the detour flipped between the
+        two sides of the formation of figure 42 from one cycle to the next. A steered ball's
+        limits (speed, acceleration) come from the dribbler (`Dribbler.limits`), by overrides.
         """
         overrides.setdefault(
-            "body_radius_m", robot.ball_holding_distance_m + robot.footprint_radius_m)
+            "body_radius_m", robot.ball_holding_distance_m + robot.body_radius_m)
+        overrides.setdefault("static_speed_m_s", 0.25)
         return cls(**overrides)
 
     def dribbling(self, robot: RobotConfig) -> AvoidanceParams:
-        """These parameters with the dribbling body radius of `for_dribbling`."""
+        """These parameters with the dribbling body radius of `for_dribbling` (nothing else)."""
         return replace(
-            self, body_radius_m=robot.ball_holding_distance_m + robot.footprint_radius_m)
+            self, body_radius_m=robot.ball_holding_distance_m + robot.body_radius_m)
 
 
 @dataclass(frozen=True)
@@ -488,6 +502,7 @@ def avoid_velocity(
     goal: Vector | None = None,
     v_world: Vector | None = None,
     T: float | None = None,
+    heading_rad: float | None = None,
 ) -> AvoidanceResult:
     """Velocity form (5.3)-(5.4): a safe velocity (m/s, world) near the primitive's v_d.
 
@@ -499,12 +514,15 @@ def avoid_velocity(
     after this step, v + a T with |a| <= max_accel_m_s2 towards v_d ((5.20)'s prediction), is
     made safe and commanded. Moving obstacles need this: the relative velocity that matters is
     the one the robot will have, not the one it was asked for.
+    `heading_rad` (world), if given, is what the turning term of (5.8) is measured from instead
+    of the present velocity: dribbling, the direction the robot pushes the ball in (its
+    heading), since turning the ball means orbiting it (section 5.5).
     """
     ux_d, uy_d = float(v_desired_world[0]), float(v_desired_world[1])
     if v_world is None or T is None:
         vx_, vy_ = (None, None) if v_world is None else (float(v_world[0]), float(v_world[1]))
         ux, uy, plan = _plan(float(p[0]), float(p[1]), ux_d, uy_d, vx_, vy_, obstacles, params,
-                             goal)
+                             goal, heading=heading_rad)
     else:
         vx, vy = float(v_world[0]), float(v_world[1])
         step = params.max_accel_m_s2 * check_period(T)
@@ -513,7 +531,7 @@ def avoid_velocity(
         k = min(1.0, step / dv) if dv > 0.0 else 1.0  # (5.20), the largest a towards v_d
         reach = (step, min(math.hypot(ux_d, uy_d), params.max_speed_m_s))
         ux, uy, plan = _plan(float(p[0]), float(p[1]), vx + k * dx, vy + k * dy, vx, vy,
-                             obstacles, params, goal, reach, (ux_d, uy_d))
+                             obstacles, params, goal, reach, (ux_d, uy_d), heading_rad)
     command = np.array([ux, uy]) if plan.active else np.array([ux_d, uy_d])
     return AvoidanceResult(command, plan.active, plan.blocking, plan.unreachable,
                            plan.diagnostics)
@@ -755,6 +773,7 @@ def _plan(
     px: float, py: float, udx: float, udy: float, vx: float | None, vy: float | None,
     obstacles: Sequence[ObstacleInput], params: AvoidanceParams, goal: Vector | None,
     reach: tuple[float, float] | None = None, desired: tuple[float, float] | None = None,
+    heading: float | None = None,
 ) -> tuple[float, float, _Plan]:
     """The whole method on the velocity u_d = (udx, udy); see the module docstring.
 
@@ -763,6 +782,7 @@ def _plan(
     prediction of the primitive's v_d = desired; reach = (a_max T, V_target). v_d is kept if
     it is safe and can be swung to (`_keep_desired`); a detour keeps its direction but takes
     the speed nearest V_target reachable this step, if that is safe too.
+    heading: the direction the turning term of (5.8) is measured from, if not v's.
     """
     vmax = params.max_speed_m_s
     V = math.hypot(udx, udy)
@@ -794,7 +814,8 @@ def _plan(
             diag = AvoidanceDiagnostics(speed_factor=k, clusters=clusters)
             return ux, uy, _Plan(k < 1.0, (), False, diag)
 
-    d = _detour(udx, udy, V, theta_d, theta_v, theta_ref, tx, ty, L, vel, obs, active_obs,
+    theta_turn = theta_v if heading is None else heading
+    d = _detour(udx, udy, V, theta_d, theta_turn, theta_ref, tx, ty, L, vel, obs, active_obs,
                 relevant, params, reach)
     ux, uy = d.u
     ux, uy, cap, braking = _brake(ux, uy, theta_v, tx, ty, obs, d, params)

@@ -534,6 +534,47 @@ def object_force(
     return np.asarray(u_pd - friction_estimate(v_b, push_dir, ball, v_eps))  # (4.25)
 
 
+def velocity_reference(p_b: Vector, p_g: Vector, lam: float) -> Vector:
+    """v_r = -(k_p/k_d)(p_b - p_g) = -(λ/2) e (m/s, world): the ball velocity (4.26) steers to.
+
+    -K x = -m_b (k_p e + k_d v_b) = m_b k_d (v_r - v_b): the PD of (4.25)-(4.26) is a velocity
+    loop of gain k_d = 2λ on this reference. Obstacle avoidance acts on it (`steered_force`).
+    """
+    k_p, k_d = object_gains(lam)
+    return np.asarray(-(k_p / k_d) * (np.asarray(p_b) - np.asarray(p_g)))
+
+
+def steered_force(
+    v_r: Vector, v_b: Vector, k_v: float, limits: DribbleLimits, ball: BallConfig, v_eps: float
+) -> Vector:
+    """u = m_b sat(k_v (v'_r - v_b)) - f̂_r (N, world): the object controller's velocity loop
+    (`velocity_reference`) on a reference v'_r that obstacle avoidance changed (section 5.5).
+
+    With k_v = k_d and nothing saturated this is `object_force`. A changed reference has no
+    pole plan behind it, so the two limits the plan guarantees are imposed directly on the
+    ball's acceleration a = k_v (v'_r - v_b): push only, a · v̂_b ≥ -w C_rr g (the ball brakes
+    on its own friction alone; a force against its motion would send the robot round to the
+    front of a rolling ball, so the part along -v̂_b beyond that is dropped), then
+    |a| ≤ a_max (`admissible_ball_motion`). The gain k_v (1/s) is the loop's, chosen by the
+    caller (`Dribbler`: the object controller's fastest k_d = 2 λ_max).
+    """
+    a = k_v * (np.asarray(v_r, dtype=np.float64) - v_b)
+    speed = float(np.linalg.norm(v_b))
+    if speed > 0.0:
+        v_hat = v_b / speed
+        floor = -rolling_weight(v_b, v_eps) * limits.brake_m_s2
+        along = float(a @ v_hat)
+        if along < floor:
+            a = a + (floor - along) * v_hat
+    n = float(np.linalg.norm(a))
+    if n > limits.a_max_m_s2:
+        a = a * (limits.a_max_m_s2 / n)
+    u_pd = ball.mass_kg * a
+    n = float(np.linalg.norm(u_pd))
+    push_dir = u_pd / n if n > 0.0 else np.zeros(2)
+    return np.asarray(u_pd - friction_estimate(v_b, push_dir, ball, v_eps))  # (4.25)
+
+
 @dataclass(frozen=True)
 class DirectionFilter:
     """θ_f (rad, world) and its variance P (rad²): a scalar Kalman filter on f's direction.
@@ -878,9 +919,12 @@ class DribbleCommand:
     k_PD: float
     k_F: float
     wheel_accels: Vector  # rad/s², one per wheel, within the limits
+    steered: bool = False  # obstacle avoidance changed the object controller's reference (5.5)
 
 
 Steering = Callable[[Vector, Vector, Vector, float], Vector]
+"""Obstacle avoidance on the ball's motion (section 5.5): (p_b, v_b, v_r, T) -> v'_r, the
+object controller's velocity reference (`velocity_reference`) made safe, m and m/s, world."""
 
 
 class Dribbler:
@@ -891,7 +935,8 @@ class Dribbler:
         steer: Steering | None = None,
     ) -> None:
         """`steer`, if given, is obstacle avoidance acting on the ball's motion (section 5.5):
-        (p_b, v_b, desired ball acceleration f/m_b, T) -> a safe one, world frame."""
+        it gets the object controller's velocity reference v_r and returns a safe one
+        (`Steering`), which the object controller then follows (`steered_force`)."""
         self._robot, self._ball, self._params = robot, ball, params
         self._steer = steer
         self.limits = admissible_ball_motion(robot, ball, params.design)
@@ -929,8 +974,14 @@ class Dribbler:
         self._arrived = to_goal <= (2.0 if self._arrived else 1.0) * p.goal_tolerance_m
         f = (np.zeros(2) if self._arrived
              else object_force(p_b, v_b, p_g, lam, ball, p.friction_speed_m_s))
+        steered = False
         if self._steer is not None and not self._arrived:  # (5.5): avoid with the ball's motion
-            f = ball.mass_kg * self._steer(p_b, v_b, f / ball.mass_kg, T)
+            v_r = velocity_reference(p_b, p_g, lam)
+            v_safe = np.asarray(self._steer(p_b, v_b, v_r, T), dtype=np.float64)
+            steered = not np.array_equal(v_safe, v_r)
+            if steered:
+                f = steered_force(v_safe, v_b, object_gains(p.lambda_max_rad_s)[1],
+                                  self.limits, ball, p.friction_speed_m_s)
         sigma_f = force_noise(lam, ball.mass_kg, p.noise)
         self._direction = filter_direction(self._direction, f, sigma_f,
                                            p.design.turn_rate_rad_s, T, p.direction_force_n, theta)
@@ -989,5 +1040,5 @@ class Dribbler:
             acceleration=limited.a_C, force=f, theta_f=theta_f, pushing=push,
             arrived=self._arrived, errors=err, heading_error_rad=wrap_angle(theta - theta_f),
             pole_rad_s=lam, parts=parts, k_N=limited.k_N, k_PD=limited.k_PD, k_F=limited.k_F,
-            wheel_accels=limited.wheel_accels,
+            wheel_accels=limited.wheel_accels, steered=steered,
         )

@@ -105,9 +105,10 @@ def avoid_velocity(
     goal: Vector | None = None,
     v_world: Vector | None = None,
     T: float | None = None,
+    heading_rad: float | None = None,
 ) -> AvoidanceResult:
-    """Velocity form: v_d + v_rep, capped at max_speed_m_s (goal, v_world, T unused)."""
-    del goal, v_world, T  # same call as primitives.avoidance; the classic field needs none
+    """Velocity form: v_d + v_rep, capped at max_speed_m_s (goal, v_world, T, heading unused)."""
+    del goal, v_world, T, heading_rad  # same call as primitives.avoidance; the field needs none
     v_rep, near = repulsive_velocity(p, obstacles, params)
     u = np.asarray(v_desired_world, dtype=np.float64) + v_rep
     speed = float(np.hypot(u[0], u[1]))

@@ -455,11 +455,11 @@ def test_estimates_and_tuples_are_accepted() -> None:
 
 
 def test_dribbling_and_interception_forms() -> None:
-    """(5.5): the dribbling body is the disc the robot sweeps about the ball; the ball is an
-    obstacle until capture is ready."""
+    """(5.5): the dribbling body is the disc the robot's body (chassis and flippers) sweeps
+    about the ball; the ball is an obstacle until capture is ready."""
     drib = AvoidanceParams.for_dribbling(ROBOT)
     assert drib.body_radius_m == pytest.approx(
-        ROBOT.ball_holding_distance_m + ROBOT.footprint_radius_m)
+        ROBOT.ball_holding_distance_m + ROBOT.body_radius_m)
     assert PARAMS.dribbling(ROBOT).body_radius_m == pytest.approx(drib.body_radius_m)
     ball = ((1.0, 0.0), (-1.0, 0.0), 0.11)
     assert len(with_ball_as_obstacle([], *ball, capture_ready=False)) == 1
@@ -544,8 +544,8 @@ def test_moving_obstacles_crossing_the_path(speed: float, name: str,
 
 
 def test_dribbling_refuses_a_gap_the_robot_alone_fits_through() -> None:
-    """A 1.5 m gap between centres: the robot alone needs 2 d_safe = 1.24 m, the ball with the
-    robot turning about it needs 2 (0.25 + R_f + footprint + margin + slack) = 1.84 m."""
+    """A 1.5 m gap between centres: the robot alone needs 2 d_safe = 1.49 m, the ball with the
+    robot turning about it needs 2 (0.25 + R_f + body radius + margin + slack) = 2.09 m."""
     gap = [Obstacle((-1.5, 0.75)), Obstacle((-1.5, -0.75))]
     start, goal = (-3.5, 0.05), ORIGIN
     alone = closed_loop(start, goal, gap, stabilize_velocity())

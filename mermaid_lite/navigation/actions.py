@@ -27,7 +27,7 @@ from primitives.potential_fields import PotentialFieldParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
                                      Interceptor, RobotState, ball_acceleration, predict_ball)
 from primitives.dribbling import BallState as DribbleBallState
-from primitives.dribbling import Dribbler
+from primitives.dribbling import Dribbler, DribbleLimits
 from primitives.dribbling import RobotState as DribbleRobot
 from primitives.kinematics import B, robot_acceleration, world_acceleration, wrap_angle
 from primitives.limits import WheelLimits
@@ -164,16 +164,26 @@ class GoToPosture(PrimitiveAction):
 
 
 def avoider_for(method: str, robot: RobotConfig, safety_margin_m: float, *,
-                dribbling: bool = False) -> tuple[Any, AvoidanceParams | PotentialFieldParams]:
+                dribbling: bool = False, ball_limits: DribbleLimits | None = None
+                ) -> tuple[Any, AvoidanceParams | PotentialFieldParams]:
     """The avoider module of a method (chapter 5 or potential fields) and its parameters, for
-    the robot alone or, dribbling, for the ball it steers (section 5.5)."""
+    the robot alone or, dribbling, for the ball it steers (section 5.5): the disc the robot
+    sweeps about the ball, and, given `ball_limits` (`Dribbler.limits`), the ball's admissible
+    motion as the steered body's: speed v_max, acceleration a_max, braking on its own friction
+    C_rr g (the robot can only push)."""
     if method == "potential":
-        radius = (robot.ball_holding_distance_m + robot.footprint_radius_m if dribbling
+        radius = (AvoidanceParams.for_dribbling(robot).body_radius_m if dribbling
                   else robot.body_radius_m)
+        speed = {} if ball_limits is None else {"max_speed_m_s": ball_limits.v_max_m_s}
         return potential_fields, PotentialFieldParams(body_radius_m=radius,
-                                                      safety_margin_m=safety_margin_m)
-    make = AvoidanceParams.for_dribbling if dribbling else AvoidanceParams.for_robot
-    return avoidance, make(robot, safety_margin_m=safety_margin_m)
+                                                      safety_margin_m=safety_margin_m, **speed)
+    if not dribbling:
+        return avoidance, AvoidanceParams.for_robot(robot, safety_margin_m=safety_margin_m)
+    motion = {} if ball_limits is None else {
+        "max_speed_m_s": ball_limits.v_max_m_s, "max_accel_m_s2": ball_limits.a_max_m_s2,
+        "braking_fraction": min(1.0, ball_limits.brake_m_s2 / ball_limits.a_max_m_s2)}
+    return avoidance, AvoidanceParams.for_dribbling(robot, safety_margin_m=safety_margin_m,
+                                                    **motion)
 
 
 class AvoidObstacles(PrimitiveAction):
@@ -278,17 +288,6 @@ class InterceptBall(PrimitiveAction):
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s)
         p_i = command.diagnostics.p_i
-        import os, json  # DEBUG-DUMP (temporary)
-        if os.environ.get("MERMAID_DEBUG_DUMP"):
-            dg = command.diagnostics
-            with open(os.environ["MERMAID_DEBUG_DUMP"], "a") as f:
-                f.write(json.dumps({"t": beliefs.t, "pose": beliefs.pose.tolist(),
-                    "vel": beliefs.velocity.tolist(), "bp": ball.p.tolist(), "bv": ball.v.tolist(),
-                    "ba": ball.a.tolist(), "seen": beliefs.ball is not None,
-                    "sigma": None if beliefs.ball is None else beliefs.ball.sigma,
-                    "cmd": list(command.value), "mode": command.mode.value,
-                    "t_meet": dg.t_meet, "target": dg.target, "p_i": dg.p_i.tolist(),
-                    "obs": [list(o.position) + [o.radius] for o in beliefs.obstacles]}) + "\n")
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,
                               markers={"interception point": (float(p_i[0]), float(p_i[1]))})
@@ -300,9 +299,15 @@ class InterceptBall(PrimitiveAction):
 
 class DribbleBall(PrimitiveAction):
     """Push the ball to a goal position without losing it: the object controller (4.24)-(4.28)
-    and hybrid position/force control on the dribbling constraints (4.29)-(4.56).
+    and hybrid position/force control on the dribbling constraints (4.29)-(4.56), with the
+    obstacle avoidance of section 5.5 on the ball's motion.
 
-    Without a ball estimate it stops. Succeeds once the ball has arrived.
+    The avoider (velocity form (5.3)-(5.4)) makes the object controller's velocity reference
+    safe for the ball, with the dribbling radius and the ball's admissible motion
+    (`avoider_for`); the object controller then follows it (`primitives.dribbling`,
+    `steered_force`). Without a ball estimate it stops. Succeeds once the ball has arrived;
+    fails while the avoider finds the goal unreachable (the ball is then brought to rest short
+    of the obstacles, held).
     """
 
     name = "dribble_ball"
@@ -311,19 +316,26 @@ class DribbleBall(PrimitiveAction):
                  avoidance: AvoidanceSpec) -> None:
         self.goal = np.asarray(goal, dtype=float)
         self._obstacles: tuple[ObstacleEstimate, ...] = ()
-        steer = None
-        if avoidance.method != "none":  # (5.5): the ball is steered, with the larger radius
-            avoider, params = avoider_for(avoidance.method, robot, avoidance.safety_margin_m,
-                                          dribbling=True)
-            goal_xy = self.goal
-
-            def steer(p_b: np.ndarray, v_b: np.ndarray, a_b: np.ndarray, T: float) -> np.ndarray:
-                if not self._obstacles:
-                    return a_b
-                return avoider.avoid_acceleration(p_b, v_b, a_b, self._obstacles, params, T,
-                                                  goal=goal_xy).command_world
-        self.dribbler = Dribbler(robot, ball, steer=steer)
+        self._heading = 0.0  # the robot's: the direction it pushes the ball in (rad, world)
+        steered = avoidance.method != "none"
+        self.dribbler = Dribbler(robot, ball, steer=self._steer if steered else None)
+        if steered:
+            self._avoider, self._avoid_params = avoider_for(
+                avoidance.method, robot, avoidance.safety_margin_m, dribbling=True,
+                ball_limits=self.dribbler.limits)
         self._arrived = False
+        self._unreachable = False
+
+    def _steer(self, p_b: np.ndarray, v_b: np.ndarray, v_r: np.ndarray, T: float) -> np.ndarray:
+        """(5.5): the velocity form on the ball's reference v_r, knowing its velocity v_b."""
+        if not self._obstacles:
+            self._unreachable = False
+            return v_r
+        result = self._avoider.avoid_velocity(p_b, v_r, self._obstacles, self._avoid_params,
+                                              goal=self.goal, v_world=v_b,
+                                              heading_rad=self._heading)
+        self._unreachable = result.unreachable
+        return np.asarray(result.command_world)
 
     def initialise(self, beliefs: Beliefs) -> None:
         self.dribbler.reset()
@@ -331,7 +343,7 @@ class DribbleBall(PrimitiveAction):
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
         if beliefs.ball is None:
             return _stop(beliefs, "none", "no ball")
-        self._obstacles = beliefs.obstacles
+        self._obstacles, self._heading = beliefs.obstacles, beliefs.theta
         command = self.dribbler.step(
             DribbleRobot(pose=beliefs.pose, velocity=beliefs.velocity),
             DribbleBallState(position=np.array(beliefs.ball.position),
@@ -340,10 +352,13 @@ class DribbleBall(PrimitiveAction):
         self._arrived = command.arrived
         return ChassisCommand("acceleration", np.asarray(command.acceleration), "none",
                               primitive="pushing" if command.pushing else "orbiting",
-                              markers={"goal": (float(self.goal[0]), float(self.goal[1]))})
+                              markers={"goal": (float(self.goal[0]), float(self.goal[1]))},
+                              avoiding=command.steered)
 
     def status(self) -> Status:
-        return Status.SUCCESS if self._arrived else Status.RUNNING
+        if self._arrived:
+            return Status.SUCCESS
+        return Status.FAILURE if self._unreachable else Status.RUNNING
 
 
 class TrackObject(PrimitiveAction):
