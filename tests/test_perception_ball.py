@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mermaid_lite.config import BallConfig, NoiseConfig, RobotConfig
-from perception.ball import BallEstimator, roll, to_world
+from perception.ball import INIT_FRAMES, BallEstimator, fit_track, roll, to_world
 from primitives.kinematics import B
 
 BALL = BallConfig()
@@ -145,6 +145,41 @@ def test_ball_at_rest_seen_from_a_spinning_robot_does_not_move() -> None:
     assert est.kicks == 0
     assert position_error[-1] < 0.02
     assert states[-1] is not None and states[-1].sigma < 0.01
+
+
+def test_fit_track_recovers_a_constant_velocity_exactly() -> None:
+    """Noise-free detections on a straight roll without friction: the fit is the truth, at
+    the last detection's time, whatever the (correlated) pose share of the noise."""
+    p0, v = np.array([1.0, -2.0]), np.array([0.8, 0.3])
+    R, S = 0.02**2 * np.eye(2), np.diag([0.01**2, 0.03**2])
+    detections = [(t, p0 + v * t, R, S) for t in np.arange(5) * FRAME_S]
+    x, P = fit_track(detections, deceleration=0.0)
+    np.testing.assert_allclose(x, [*(p0 + v * 4 * FRAME_S), *v], atol=1e-9)
+    assert np.all(np.linalg.eigvalsh(P) > 0.0)
+    one, P1 = fit_track(detections[:1], deceleration=0.0)
+    np.testing.assert_allclose(one[0:2], p0, atol=1e-12)  # one detection: v unknown
+    assert P1[2, 2] > 100 * P[2, 2]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_newly_seen_rolling_ball_is_found_moving_within_a_few_frames(seed: int) -> None:
+    """Track initiation: a ball rolling at 1 m/s, 1.5 m away when first seen, has its velocity
+    within 0.25 m/s after 6 detections (a ball started at rest and found by the kick search
+    needed 9)."""
+    rows, _, _, seen_at = run(seed, (1.5, 0.0), (0.0, 1.0), 1.0)
+    sixth = seen_at[5]
+    row = rows[np.searchsorted(rows[:, 0], sixth)]
+    assert np.hypot(*(row[7:9] - row[3:5])) < 0.25
+
+
+def test_newly_seen_ball_at_rest_reports_exactly_zero_velocity() -> None:
+    """Until its velocity is significant a new ball is at rest: while it is being decided
+    (the first INIT_FRAMES detections) its velocity is exactly zero, and it stays at rest."""
+    rows, est, _, seen_at = run(5, (1.5, 1.0), (0.0, 0.0), 2.0)
+    assert len(seen_at) > INIT_FRAMES
+    deciding = ~np.isnan(rows[:, 7]) & (rows[:, 0] < seen_at[INIT_FRAMES - 1])
+    assert np.count_nonzero(deciding) > 10 and np.all(rows[deciding, 7:9] == 0.0)
+    assert np.max(np.abs(rows[~np.isnan(rows[:, 7]), 7:9])) < 0.005 and est.kicks == 0
 
 
 def _event_errors(kind: str, frames_after: list[int], runs: int = 12) -> np.ndarray:
