@@ -329,6 +329,9 @@ class PlanningParams:
     release_m, hold_bearing_tol_rad: in the hold, a ball estimated farther than R_f + release_m,
       or off the robot's x axis by more than hold_bearing_tol_rad (not between the flippers:
       asin(gap / 2 / R_f) = 0.38 rad) for closing_exit_ticks ticks, is lost: plan again.
+    reclose_m: a ball at rest farther than R_f + reclose_m from the robot in the hold (it
+      bounced off the face and rolled ahead) for closing_exit_ticks ticks: plan again (the
+      closing law then brings it in, from where the robot stands).
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
@@ -342,7 +345,7 @@ class PlanningParams:
     angular_reserve: float = 0.08
     closing_decel_m_s2: float = 1.3
     closing_accel_m_s2: float = 1.6
-    line_targets_m: tuple[float, ...] = (0.35, 0.45, 0.6)
+    line_targets_m: tuple[float, ...] = (0.45, 0.55, 0.65)
     closing_fractions: tuple[float, ...] = (0.0, 0.5, 1.0)
     side_ahead_m: float = 0.5
     side_offset_m: float = 0.55
@@ -356,13 +359,14 @@ class PlanningParams:
     closing_lateral_pole_rad_s: float = 2.5
     contact_tol_m: float = 0.015
     release_m: float = 0.15
+    reclose_m: float = 0.035
     hold_bearing_tol_rad: float = 0.35
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
-    closing_entry_m: float = 0.65
+    closing_entry_m: float = 0.7
     bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
@@ -379,7 +383,7 @@ class PlanningParams:
                     "clearance_m", "line_tol_m", "closing_lateral_tol_m",
                     "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
-                    "closing_lateral_pole_rad_s", "contact_tol_m", "release_m",
+                    "closing_lateral_pole_rad_s", "contact_tol_m", "release_m", "reclose_m",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
                     "hold_bearing_tol_rad",
                     "direction_jump_rad")

@@ -700,6 +700,9 @@ def braking_acceleration(
 # ------------------------------------------------------------------------------------------
 
 
+SHAPER_MAX_LAG_RAD = 0.3  # the shaped bearing stays this close to the robot's heading
+
+
 @dataclass(frozen=True)
 class BearingShaperState:
     """The shaped reference θ_s (rad, world, unwrapped) and ω_s (rad/s); None before the start."""
@@ -719,9 +722,20 @@ def shape_bearing(
     Shaping keeps it in its linear range: with ε = wrap(λ - θ_s) the shaped rate is driven,
     within ±accel_limit, towards ω_λ + sign(ε) min(rate_limit, gain |ε|, √(2 accel_limit |ε|))
     (a braking curve, linear near ε = 0); θ_s, ω_s start at the robot's θ_r, ω_r.
+
+    The reference never runs more than SHAPER_MAX_LAG_RAD ahead of (or behind) the robot: when
+    the robot cannot follow it (its angular acceleration taken by the linear command, linear
+    priority), θ_s is pulled back to that lag and ω_s set to the robot's ω_r, so the braking
+    curve is planned from the robot's real motion. A free-running reference would drift away,
+    the robot would then turn the long way round after it and overshoot the target at speed.
     """
-    th = theta_r if state.theta is None else state.theta
-    om = omega_r if state.theta is None else state.omega
+    if state.theta is None:
+        th, om = theta_r, omega_r
+    else:
+        th, om = state.theta, state.omega
+        lag = wrap_angle(th - theta_r)
+        if abs(lag) > SHAPER_MAX_LAG_RAD:
+            th, om = theta_r + math.copysign(SHAPER_MAX_LAG_RAD, lag), omega_r
     eps = wrap_angle(target.theta_r - th)
     mag = min(rate_limit, gain * abs(eps), math.sqrt(2.0 * accel_limit * abs(eps)))
     alpha = (target.omega_r + math.copysign(mag, eps) - om) / T
@@ -919,6 +933,7 @@ class Interceptor:
         self._a_world_prev = np.zeros(2)
         self._direction: Vector | None = None  # mode "planned": the approach direction d
         self._direction_moving = False  # d is the direction of the ball's motion
+        self._short = 0  # mode "planned": ticks the held ball has lain at rest short of the face
         self._jumps = 0  # ticks in a row the ball's direction has jumped from d
         self._off_curve = 0  # ticks in a row CLOSING's state has been off the closing curve
         self._off_face = 0  # ticks in a row the held ball has been off the robot's front
@@ -1096,6 +1111,12 @@ class Interceptor:
             self._direction, self._direction_moving = None, False
         elif mode is M.BRAKING and float(np.hypot(*robot.v)) <= prm.stop_speed_m_s:
             mode = M.DONE
+        # A ball come to rest short of the face (it bounced off it): close in on it again.
+        short = (mode in (M.BRAKING, M.DONE) and gap > r_f + pl.reclose_m
+                 and float(np.hypot(*ball.v)) < prm.rest_speed_m_s)
+        self._short = self._short + 1 if short else 0
+        if self._short >= pl.closing_exit_ticks:
+            mode, self._short = M.PLANNED, 0
 
         # While planning, the heading the robot will need at contact, ∠(-d) (λ(t) once on the
         # ball's path ahead of it): turned to early, while slow, it needs no turning at speed.
@@ -1172,10 +1193,13 @@ class Interceptor:
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then
-        kept; a ball never seen that fast is approached from the robot's side (kept within 1 m
-        of it)."""
+        kept while it still rolls; a ball at rest (below the rest speed), or never seen that
+        fast, is approached from the robot's side (the direction then kept within 1 m of it):
+        the side the ball came from may be blocked, and any side will do for a ball at rest."""
         pl = self.params.planning
         speed = float(np.hypot(*ball.v))
+        if self._direction_moving and speed < self.params.rest_speed_m_s:
+            self._direction, self._direction_moving = None, False  # it has stopped
         if speed >= pl.direction_speed_m_s:
             d = ball.v / speed
             if self._direction is not None and self._direction_moving:

@@ -45,7 +45,9 @@ from primitives.interception import (
     InterceptionMode,
     InterceptionParams,
     Interceptor,
+    BearingShaperState,
     RobotState,
+    SHAPER_MAX_LAG_RAD,
     ball_acceleration,
     ball_time_to_stop,
     braking_acceleration,
@@ -58,8 +60,10 @@ from primitives.interception import (
     overshoot_depth,
     overshoot_free_lambda_min,
     predict_ball,
+    shape_bearing,
     track_interception_point,
 )
+from primitives.orientation import OrientationReference
 from primitives.kinematics import B, B_dot, wrap_angle
 from primitives.limits import WheelLimits, admissible_gain
 from primitives.tracking import error_response, overshoots
@@ -542,6 +546,38 @@ def test_avoidance_hook_shapes_tracking_and_ipng_but_not_braking() -> None:
     ic._mode = InterceptionMode.BRAKING
     ic.step(robot, BallState(p=[3.0, 1.0], v=[0.0, 0.5]), T)
     assert not calls
+
+
+def test_shaped_bearing_waits_for_a_robot_that_cannot_turn() -> None:
+    """A robot starved of angular acceleration (held at θ = 2.9 rad, ω = 0.4 rad/s): the shaped
+    reference stays within its lag of the robot and turns the robot's short way, instead of
+    running off to the target on its own (after which the robot would follow the long way)."""
+    state = BearingShaperState()
+    target = OrientationReference(theta_r=-0.36)  # the short way from 2.9 rad is positive
+    for _ in range(100):
+        ref, state = shape_bearing(state, 2.9, 0.4, target, 2.0, 3.0, 4.0, T)
+        assert abs(wrap_angle(state.theta - 2.9)) <= SHAPER_MAX_LAG_RAD + 3.0 * T
+    assert ref.omega_r > 0.0
+    free = BearingShaperState()  # a robot that follows: the reference reaches the target
+    for _ in range(200):
+        _, free = shape_bearing(free, free.theta or 0.0, free.omega, target, 2.0, 3.0, 4.0, T)
+    assert wrap_angle(free.theta - target.theta_r) == pytest.approx(0.0, abs=0.01)
+
+
+def test_planned_hold_closes_in_again_on_a_ball_at_rest_short_of_the_face() -> None:
+    """The ball bounced off the face and came to rest 6 cm ahead: the hold gives it up for the
+    closing law, which brings it in; a ball at the face stays held."""
+    robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    for gap, held in ((PARAMS.holding_distance_m + 0.06, False),
+                      (PARAMS.holding_distance_m + 0.005, True)):
+        ic = Interceptor(PARAMS, LIM, mode="planned")
+        ic._mode = InterceptionMode.DONE
+        modes = [ic.step(robot, BallState(p=[gap, 0.0], v=[0.0, 0.0]), T).mode
+                 for _ in range(5)]
+        assert (modes[-1] is InterceptionMode.DONE) is held, gap
+        if not held:
+            assert modes[-1] in (InterceptionMode.PLANNED, InterceptionMode.CLOSING)
+            assert ic.step(robot, BallState(p=[gap, 0.0], v=[0.0, 0.0]), T).a[0] > 0.0
 
 
 def test_command_carries_robot_frame_acceleration_for_a_command_message() -> None:
