@@ -24,6 +24,7 @@ from primitives.kinematics import wrap_angle
 AXES = ("x", "y", "theta")
 DIGITS = 6
 SETTLE_FLOOR = 0.05  # m or rad: about what self-localisation resolves (sigma 4 cm fixes)
+PREMATURE_CHANNEL_MARGIN_M = 0.05  # a touch with the ball this close to R_f in the channel is the capture
 
 
 def settling_time(
@@ -255,15 +256,14 @@ class RunMetrics:
         stopped = None if start is None else first_held(t, at_rest & (t >= start), 0.0)
         switches = [{"t": b_t, "from": a, "to": b}
                     for (_, a), (b_t, b) in zip(self.primitives, self.primitives[1:]) if a != b]
-        braking = next((s["t"] for s in switches if s["to"] == "braking"), math.inf)
-        contacts = np.array(self.ball_contacts)
-        onsets = t[1:][contacts[1:] & ~contacts[:-1]]
+        touches = premature_touches(t, np.array(self.ball_contacts),
+                                    self._between_flippers(PREMATURE_CHANNEL_MARGIN_M), start)
         return {
             "success": start is not None,
             "time_s": start,
             "stopped_s": stopped,
             "mode_switches": switches,
-            "premature_touches": int(np.count_nonzero(onsets < min(braking, start or math.inf))),
+            "premature_touches": touches,
         }
 
     def _dribble(self) -> dict[str, Any]:
@@ -319,6 +319,16 @@ def longest_run(t: np.ndarray, condition: np.ndarray) -> float:
 
 def path_length(points: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def premature_touches(t: np.ndarray, contact: np.ndarray, in_channel: np.ndarray,
+                      possession_s: float | None) -> int:
+    """Contact onsets before possession with the ball outside the flipper channel: the ball
+    knocked by the chassis or a flipper. The capture itself, a touch in the channel, is not one
+    (whatever the mode, and however often the ball bounces on the face while it comes in)."""
+    onset = np.flatnonzero(contact[1:] & ~contact[:-1]) + 1
+    outside = onset[~in_channel[onset]]
+    return int(np.count_nonzero(t[outside] < (math.inf if possession_s is None else possession_s)))
 
 
 def first_held(t: np.ndarray, condition: np.ndarray, hold_s: float) -> float | None:

@@ -588,6 +588,63 @@ def with_ball_as_obstacle(
     return out
 
 
+def in_capture_funnel(r: Vector, d: Vector, heading_error: float, r_f: float,
+                      half_angle: float, heading_tol: float) -> bool:
+    """Is the robot where the ball, coming along d, can only meet its front channel?
+
+    r: robot centre minus ball centre (m, world); d: the ball's direction of approach (unit:
+    its motion, or towards the robot for a ball at rest); heading_error: the robot's heading
+    minus the ball's bearing (rad). Ahead of the ball (u = r·d > R_f), within half_angle of its
+    path seen from the ball (|w| ≤ tan(half_angle) u), and facing it: condition 4 of 4.2.2.
+    """
+    u = float(r[0] * d[0] + r[1] * d[1])
+    w = float(r[0] * d[1] - r[1] * d[0])
+    return (u > r_f and abs(w) <= math.tan(min(half_angle, 1.5)) * u
+            and abs(heading_error) <= heading_tol)
+
+
+@dataclass
+class BallAvoidance:
+    """The ball-avoidance block of figure 12 for interception (5.5), as a small state object:
+    the ball is a moving obstacle (`with_ball_as_obstacle`) until capture is ready, and the
+    interceptor's world acceleration goes through the torque form (5.20)-(5.21).
+
+    Capture is ready while the robot is in the capture funnel (`in_capture_funnel`); once
+    ready, the funnel's angles widen by `hysteresis` so that noise does not toggle it. The
+    ball's disc gets the radius that keeps its centre `clearance_m` from the robot's centre
+    (params' body radius and margin included). Call it as the interceptor's `avoid` hook.
+    """
+
+    params: AvoidanceParams
+    clearance_m: float
+    holding_distance_m: float
+    half_angle_rad: float = 0.5
+    heading_tol_rad: float = 0.35
+    hysteresis: float = 1.5
+    rest_speed_m_s: float = 0.05
+    ready: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.clearance_m > self.params.body_radius_m + self.params.safety_margin_m:
+            raise ValueError("clearance_m must exceed the body radius plus the safety margin")
+
+    def __call__(self, robot: object, ball: object, a_world: Vector, T: float) -> Vector:
+        p, v, theta = robot.p, robot.v, robot.theta  # type: ignore[attr-defined]
+        b, bv = ball.p, ball.v  # type: ignore[attr-defined]
+        r = np.asarray(p, dtype=float) - np.asarray(b, dtype=float)
+        gap = float(np.hypot(*r))
+        speed = float(np.hypot(*bv))
+        d = (np.asarray(bv, dtype=float) / speed if speed >= self.rest_speed_m_s
+             else r / max(gap, 1e-9))
+        bearing = math.atan2(-r[1], -r[0])
+        scale = self.hysteresis if self.ready else 1.0
+        self.ready = in_capture_funnel(r, d, wrap_angle(theta - bearing), self.holding_distance_m,
+                                       scale * self.half_angle_rad, scale * self.heading_tol_rad)
+        radius = self.clearance_m - self.params.body_radius_m - self.params.safety_margin_m
+        seen = with_ball_as_obstacle([], b, bv, radius, self.ready)
+        return np.asarray(avoid_acceleration(p, v, a_world, seen, self.params, T).command_world)
+
+
 def obstacles_from_estimates(estimates: Sequence[ObstacleLike]) -> list[Obstacle]:
     """`Obstacle`s from anything shaped like `ObstacleEstimate` (e.g. a `Percept`'s list)."""
     return [Obstacle((float(e.position[0]), float(e.position[1])),

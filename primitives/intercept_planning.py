@@ -316,6 +316,8 @@ class PlanningParams:
       the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
     closing_entry_m: the closing law takes over no farther than this ahead of the ball.
+    closing_turn_rate_rad_s: nor while the robot turns faster than this (its flippers, 0.3 m
+      from its centre, would sweep the ball aside).
     contact_tol_m: the closing law hands over to the hold once u ≤ R_f + this.
     hold_extra_decel_m_s2, hold_gentle_s: the hold first brakes at C_rr g + this for
       hold_gentle_s (the ball, pressed on the front face, is not yet caught when the estimate
@@ -349,7 +351,7 @@ class PlanningParams:
     closing_fractions: tuple[float, ...] = (0.0, 0.5, 1.0)
     side_ahead_m: float = 0.5
     side_offset_m: float = 0.55
-    clearance_m: float = 0.43
+    clearance_m: float = 0.5
     line_tol_m: float = 0.03
     closing_lateral_tol_m: float = 0.04
     closing_lateral_speed_m_s: float = 0.15
@@ -367,6 +369,7 @@ class PlanningParams:
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
     closing_entry_m: float = 0.7
+    closing_turn_rate_rad_s: float = 1.0
     bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
@@ -383,7 +386,7 @@ class PlanningParams:
                     "clearance_m", "line_tol_m", "closing_lateral_tol_m",
                     "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
-                    "closing_lateral_pole_rad_s", "contact_tol_m", "release_m", "reclose_m",
+                    "closing_lateral_pole_rad_s", "closing_turn_rate_rad_s", "contact_tol_m", "release_m", "reclose_m",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
                     "hold_bearing_tol_rad",
                     "direction_jump_rad")

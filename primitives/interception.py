@@ -1147,7 +1147,8 @@ class Interceptor:
                     mode = M.PLANNED
             else:
                 self._off_curve = 0
-        if mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl):
+        if (mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl)
+                and abs(robot.omega) <= pl.closing_turn_rate_rad_s):
             mode, self._off_curve = M.CLOSING, 0
         self._mode = mode
         self._t += T
@@ -1194,8 +1195,9 @@ class Interceptor:
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then
         kept while it still rolls; a ball at rest (below the rest speed), or never seen that
-        fast, is approached from the robot's side (the direction then kept within 1 m of it):
-        the side the ball came from may be blocked, and any side will do for a ball at rest."""
+        fast, is approached from the robot's side, straight: d follows the robot while it plans
+        (so the robot is always on the ball's "path") and is kept from CLOSING on. The side the
+        ball came from may be blocked, and any side will do for a ball at rest."""
         pl = self.params.planning
         speed = float(np.hypot(*ball.v))
         if self._direction_moving and speed < self.params.rest_speed_m_s:
@@ -1211,7 +1213,8 @@ class Interceptor:
                     d = self._direction + k * (d - self._direction)
                     d = d / float(np.hypot(*d))
             self._direction_moving = True
-        elif self._direction is not None and (self._direction_moving or gap <= 1.0):
+        elif self._direction is not None and (self._direction_moving
+                                              or self._mode is not InterceptionMode.PLANNED):
             d = self._direction
         else:
             d = (robot.p - ball.p) / gap if gap > 0.0 else np.array([1.0, 0.0])

@@ -26,6 +26,7 @@ from primitives import avoidance
 from primitives.avoidance import (
     AvoidanceParams,
     AvoidanceResult,
+    BallAvoidance,
     Obstacle,
     ObstacleInput,
     acceleration_for_velocity,
@@ -36,6 +37,7 @@ from primitives.avoidance import (
     detour_angles,
     endpoint,
     endpoint_cost,
+    in_capture_funnel,
     entry_distance,
     headings_for_relative_angle,
     is_safe,
@@ -452,6 +454,38 @@ def test_estimates_and_tuples_are_accepted() -> None:
                               goal=ORIGIN + 1.0)
     assert as_estimate.command_world == pytest.approx(as_obstacle.command_world)
     assert as_tuple.command_world == pytest.approx(as_obstacle.command_world)
+
+
+def test_capture_funnel_is_ahead_of_the_ball_facing_it() -> None:
+    d = (1.0, 0.0)  # the ball rolls along +x
+    assert in_capture_funnel((0.6, 0.1), d, 0.1, 0.3, 0.5, 0.35)
+    assert not in_capture_funnel((0.6, 0.1), d, 0.6, 0.3, 0.5, 0.35)  # not facing it
+    assert not in_capture_funnel((0.3, 0.4), d, 0.0, 0.3, 0.5, 0.35)  # beside it
+    assert not in_capture_funnel((-0.6, 0.0), d, 0.0, 0.3, 0.5, 0.35)  # behind it
+
+
+class _State:
+    def __init__(self, p, v, theta=0.0) -> None:
+        self.p, self.v, self.theta = np.array(p, float), np.array(v, float), theta
+
+
+def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
+    """Beside a rolling ball, heading into it: the command is turned away; ahead of it in the
+    funnel, facing it: the ball is no obstacle and the command passes unchanged."""
+    params = AvoidanceParams.for_robot(ROBOT, safety_margin_m=0.05)
+    clearance = ROBOT.body_radius_m + ROBOT.ball_radius_m + 0.05
+    block = BallAvoidance(params, clearance, ROBOT.ball_holding_distance_m)
+    ball = _State((0.0, 0.0), (1.0, 0.0))
+    beside = _State((0.2, 0.6), (0.0, -1.0), theta=-math.pi / 2)  # closing on it sideways
+    a_in = np.array([0.0, -2.0])
+    a_out = block(beside, ball, a_in, 0.04)
+    assert not block.ready and a_out[1] > a_in[1] + 0.5
+    ahead = _State((0.7, 0.0), (0.5, 0.0), theta=math.pi)  # in front, facing it
+    a_out = block(ahead, ball, a_in, 0.04)
+    assert block.ready
+    np.testing.assert_allclose(a_out, a_in)
+    with pytest.raises(ValueError, match="clearance_m"):
+        BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m)
 
 
 def test_dribbling_and_interception_forms() -> None:

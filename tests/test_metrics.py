@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mermaid_lite.metrics import heading_error, overshoot, settling_time
+from mermaid_lite.metrics import heading_error, overshoot, premature_touches, settling_time
 from primitives.kinematics import wrap_angle
 
 
@@ -45,3 +45,13 @@ def test_heading_error_follows_the_way_the_robot_actually_turned():
     assert overshoot(error) == 0.0
     turn_negative = np.array([3.14 * np.exp(-3 * s) for s in t])
     assert heading_error(turn_negative) == pytest.approx(turn_negative)
+
+
+def test_premature_touches_are_onsets_outside_the_channel_before_possession():
+    t = np.arange(10) * 0.1
+    contact = np.array([0, 1, 1, 0, 1, 0, 1, 1, 0, 1], dtype=bool)
+    channel = np.array([0, 0, 0, 0, 1, 1, 0, 0, 0, 0], dtype=bool)
+    # onsets at 0.1 (outside), 0.4 (in the channel: the capture), 0.6 and 0.9 (outside)
+    assert premature_touches(t, contact, channel, None) == 3
+    assert premature_touches(t, contact, channel, 0.5) == 1
+    assert premature_touches(t, contact, np.ones(10, dtype=bool), None) == 0

@@ -22,7 +22,7 @@ from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import (AvoidanceSpec, Goal, InterceptParams, StabilizeParams,
                                    TrackParams)
 from primitives import avoidance, potential_fields
-from primitives.avoidance import AvoidanceParams
+from primitives.avoidance import AvoidanceParams, BallAvoidance
 from primitives.potential_fields import PotentialFieldParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
                                      Interceptor, RobotState, ball_acceleration, predict_ball)
@@ -245,9 +245,20 @@ def _stop(beliefs: Beliefs, priority: Priority, primitive: str) -> ChassisComman
 STOP_TIME_S = 0.5
 
 
+BALL_MARGIN_M = 0.05  # m: the robot's outline to the ball's surface while the ball is avoided
+
+
 class InterceptBall(PrimitiveAction):
     """Gain possession of a rolling ball: the control selection of figure 16 (section 4.2),
-    IPNG + point tracking + braking, facing the ball (or tracking only, the thesis' baseline).
+    IPNG + point tracking + braking, facing the ball (or tracking only, the thesis' baseline;
+    or mode "planned").
+
+    In mode "planned" the ball is avoided until capture is ready (figure 12, section 5.5:
+    `BallAvoidance`), so that the robot does not push it away with a premature touch while it
+    gets round to the front of it. The thesis' modes run as in its experiment 7.4, without:
+    with the ball avoided (centre kept d_i from it, the thesis' margin d_i - R_f) the Table 4
+    run took longer with tracking only (7.6 s against 6.2 s) and IPNG no longer gained
+    possession (it brushes the disc round the ball and pushes the ball on contact).
 
     When perception loses the ball (out of the camera's range) the last estimate is carried on
     with the ball model of 4.1 for `MEMORY_S`; with none at all the robot stops and waits.
@@ -259,8 +270,16 @@ class InterceptBall(PrimitiveAction):
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig) -> None:
         self.params = InterceptionParams.from_config(robot, ball)
+        # Mode "planned" plans facing the ball's approach, not the ball: its body with the
+        # flippers is kept BALL_MARGIN_M off the ball.
+        self.ball_avoidance = BallAvoidance(
+            AvoidanceParams.for_robot(robot, safety_margin_m=BALL_MARGIN_M),
+            clearance_m=robot.body_radius_m + robot.ball_radius_m + BALL_MARGIN_M,
+            holding_distance_m=self.params.holding_distance_m)
         self.interceptor = Interceptor(self.params, WheelLimits.from_robot(robot),
-                                       mode=params.mode)
+                                       mode=params.mode,
+                                       avoid=self.ball_avoidance if params.mode == "planned"
+                                       else None)
         self._last_seen: tuple[float, BallState] | None = None
 
     def initialise(self, beliefs: Beliefs) -> None:
