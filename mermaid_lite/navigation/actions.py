@@ -316,6 +316,10 @@ class InterceptBall(PrimitiveAction):
         return Status.SUCCESS if done else Status.RUNNING
 
 
+ARRIVED_M = 0.10  # m: a dribbled ball at rest this close to its goal has arrived
+AT_REST_M_S = 0.05  # m/s: a ball slower than this is at rest
+
+
 class DribbleBall(PrimitiveAction):
     """Push the ball to a goal position without losing it: the object controller (4.24)-(4.28)
     and hybrid position/force control on the dribbling constraints (4.29)-(4.56), with the
@@ -324,7 +328,8 @@ class DribbleBall(PrimitiveAction):
     The avoider (velocity form (5.3)-(5.4)) makes the object controller's velocity reference
     safe for the ball, with the dribbling radius and the ball's admissible motion
     (`avoider_for`); the object controller then follows it (`primitives.dribbling`,
-    `steered_force`). Without a ball estimate it stops. Succeeds once the ball has arrived;
+    `steered_force`). Without a ball estimate it stops. Succeeds once the ball is at rest at
+    the goal (within ARRIVED_M);
     fails while the avoider finds the goal unreachable (the ball is then brought to rest short
     of the obstacles, held).
     """
@@ -368,7 +373,10 @@ class DribbleBall(PrimitiveAction):
             DribbleBallState(position=np.array(beliefs.ball.position),
                              velocity=np.array(beliefs.ball.velocity)),
             self.goal, period_s)
-        self._arrived = command.arrived
+        # The dribbler lets go once the ball would roll to the goal: arrived once it has.
+        ball_p, ball_v = np.array(beliefs.ball.position), np.array(beliefs.ball.velocity)
+        self._arrived = (command.arrived and float(np.hypot(*ball_v)) < AT_REST_M_S
+                         and float(np.hypot(*(ball_p - self.goal))) <= ARRIVED_M)
         return ChassisCommand("acceleration", np.asarray(command.acceleration), "none",
                               primitive="pushing" if command.pushing else "orbiting",
                               markers={"goal": (float(self.goal[0]), float(self.goal[1]))},
