@@ -110,6 +110,28 @@ def _ball_step(p: np.ndarray, v: np.ndarray, c: float, dt: float) -> tuple[np.nd
     return p + u * (speed * tau - 0.5 * c * tau * tau), u * (speed - c * tau)
 
 
+def _wheel_ratio(cmd: InterceptionCommand) -> float:
+    """The command's largest wheel acceleration over the limit."""
+    wheels = LIM.wheel_accelerations(cmd.a, cmd.alpha)
+    return float(np.max(np.abs(wheels))) / LIM.alpha_max_rad_s2
+
+
+def _applied(cmd: InterceptionCommand) -> tuple[np.ndarray, float]:
+    """What the actuator driver applies of the command: saturated, no priority (3.4)."""
+    sat = saturate(LIM.linear_wheels(cmd.a), LIM.angular_wheels(cmd.alpha),
+                   LIM.alpha_max_rad_s2, "none")
+    return sat.k_linear * cmd.a, sat.k_angular * cmd.alpha
+
+
+def _plant_step(p: np.ndarray, th: float, v: np.ndarray, om: float, a: np.ndarray, al: float,
+                dt: float) -> tuple[np.ndarray, float, np.ndarray, float]:
+    """The chassis over dt: accelerate (robot frame), scale into the wheel speed limits, move."""
+    v, om = v + a * dt, om + al * dt
+    spd = saturate(LIM.linear_wheels(v), LIM.angular_wheels(om), LIM.omega_max_rad_s, "none")
+    v, om = spd.k_linear * v, spd.k_angular * om
+    return p + B(th + 0.5 * om * dt) @ v * dt, th + om * dt, v, om
+
+
 def simulate(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray, ball_v: np.ndarray,
              c: float, t_max: float = 15.0, ghost: bool = False, substeps: int = 4,
              stop_at: InterceptionMode = InterceptionMode.DONE) -> Run:
@@ -133,19 +155,10 @@ def simulate(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray, bal
             run.t_done = t
         if cmd.mode is stop_at:
             break
-        wheels = LIM.wheel_accelerations(cmd.a, cmd.alpha)
-        run.peak_wheel_ratio = max(run.peak_wheel_ratio,
-                                   float(np.max(np.abs(wheels))) / LIM.alpha_max_rad_s2)
-        sat = saturate(LIM.linear_wheels(cmd.a), LIM.angular_wheels(cmd.alpha),
-                       LIM.alpha_max_rad_s2, "none")
-        a, al = sat.k_linear * cmd.a, sat.k_angular * cmd.alpha
+        run.peak_wheel_ratio = max(run.peak_wheel_ratio, _wheel_ratio(cmd))
+        a, al = _applied(cmd)
         for _ in range(substeps):
-            v, om = v + a * dt, om + al * dt
-            spd = saturate(LIM.linear_wheels(v), LIM.angular_wheels(om), LIM.omega_max_rad_s,
-                           "none")
-            v, om = spd.k_linear * v, spd.k_angular * om
-            p = p + B(th + 0.5 * om * dt) @ v * dt
-            th += om * dt
+            p, th, v, om = _plant_step(p, th, v, om, a, al, dt)
             t += dt
             if held is not None:
                 bp, bv = p + B(th) @ held, B(th) @ v
@@ -881,19 +894,10 @@ def simulate_possession(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.n
         cmd = ic.step(*seen.see(p, th, B(th) @ v, om, bp, bv), T)
         if not out.modes or out.modes[-1] is not cmd.mode:
             out.modes.append(cmd.mode)
-        wheels = LIM.wheel_accelerations(cmd.a, cmd.alpha)
-        out.peak_wheel_ratio = max(out.peak_wheel_ratio,
-                                   float(np.max(np.abs(wheels))) / LIM.alpha_max_rad_s2)
-        sat = saturate(LIM.linear_wheels(cmd.a), LIM.angular_wheels(cmd.alpha),
-                       LIM.alpha_max_rad_s2, "none")
-        a, al = sat.k_linear * cmd.a, sat.k_angular * cmd.alpha
+        out.peak_wheel_ratio = max(out.peak_wheel_ratio, _wheel_ratio(cmd))
+        a, al = _applied(cmd)
         for _ in range(substeps):
-            v, om = v + a * dt, om + al * dt
-            spd = saturate(LIM.linear_wheels(v), LIM.angular_wheels(om), LIM.omega_max_rad_s,
-                           "none")
-            v, om = spd.k_linear * v, spd.k_angular * om
-            p = p + B(th + 0.5 * om * dt) @ v * dt
-            th += om * dt
+            p, th, v, om = _plant_step(p, th, v, om, a, al, dt)
             t += dt
             vw, head = B(th) @ v, np.array([math.cos(th), math.sin(th)])
             if pressed:  # pushed by the face; it rolls off if the face backs away
