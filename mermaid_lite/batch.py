@@ -250,13 +250,18 @@ def intercept_summary(rows: list[dict[str, Any]]) -> list[str]:
                         "assumes the ball's free path)."]
 
 
-def avoid_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
+def _clearance_row(m: dict[str, Any], path: float | None, shortest: float) -> dict[str, Any]:
+    """Time, clearance and whether it violates the margin, path over the shortest, collisions."""
     clearance, margin = m.get("min_clearance_m"), m.get("safety_margin_m", 0.10)
-    path, shortest = m.get("path_length_m"), case.facts["shortest_m"] - ARRIVE_BAND_M
     return {"time_s": m.get("time_s"), "min_clearance_m": clearance,
             "violation": clearance is not None and clearance < margin - VIOLATION_SLACK_M,
-            "ratio": path / shortest if m.get("success") and math.isfinite(shortest) else None,
+            "ratio": (path / shortest if m.get("success") and path is not None
+                      and math.isfinite(shortest) else None),
             "collisions": m.get("collisions")}
+
+
+def avoid_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
+    return _clearance_row(m, m.get("path_length_m"), case.facts["shortest_m"] - ARRIVE_BAND_M)
 
 
 def avoid_summary(rows: list[dict[str, Any]]) -> list[str]:
@@ -308,13 +313,8 @@ def dribble_cases(n: int, seed: int, method: str) -> list[Case]:
 
 
 def dribble_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
-    clearance, margin = m.get("min_clearance_m"), m.get("safety_margin_m", 0.10)
-    path, shortest = m.get("ball_path_length_m"), case.facts["shortest_m"]
-    return {"time_s": m.get("time_s"), "ball_lost": m.get("ball_lost"),
-            "min_clearance_m": clearance,
-            "violation": clearance is not None and clearance < margin - VIOLATION_SLACK_M,
-            "ratio": path / shortest if m.get("success") and math.isfinite(shortest) else None,
-            "collisions": m.get("collisions")}
+    return {"ball_lost": m.get("ball_lost"),
+            **_clearance_row(m, m.get("ball_path_length_m"), case.facts["shortest_m"])}
 
 
 def dribble_summary(rows: list[dict[str, Any]]) -> list[str]:
