@@ -166,7 +166,8 @@ def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> st
 
 def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_clear: float,
             moving_share: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """1-10 obstacles near the straight line from start to goal, some crossing it."""
+    """1-10 obstacles near the straight line from start to goal, some crossing it, each starting
+    on the field (one drawn outside it is left out)."""
     along, length = (goal - start) / np.linalg.norm(goal - start), float(np.linalg.norm(goal - start))
     normal = np.array([-along[1], along[0]])
     obstacles = []
@@ -181,6 +182,8 @@ def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_
             side = 1.0 if rng.uniform() < 0.5 else -1.0
             velocity = -side * speed * normal
             centre = centre + side * speed * rng.uniform(1.0, 2.5) * normal
+        if np.any(np.abs(centre) > FIELD_HALF):  # a scenario's obstacles start on the field
+            continue
         obstacles.append((centre, velocity, radius))
     return obstacles
 
