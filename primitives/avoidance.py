@@ -603,6 +603,17 @@ def in_capture_funnel(r: Vector, d: Vector, heading_error: float, r_f: float,
             and abs(heading_error) <= heading_tol)
 
 
+class _Moving(Protocol):
+    """A body's position p (m) and velocity v (m/s), world frame (e.g. interception's states)."""
+
+    p: Vector
+    v: Vector
+
+
+class _Heading(_Moving, Protocol):
+    theta: float  # rad, world
+
+
 @dataclass
 class BallAvoidance:
     """The ball-avoidance block of figure 12 for interception (5.5), as a small state object:
@@ -628,9 +639,9 @@ class BallAvoidance:
         if not self.clearance_m > self.params.body_radius_m + self.params.safety_margin_m:
             raise ValueError("clearance_m must exceed the body radius plus the safety margin")
 
-    def __call__(self, robot: object, ball: object, a_world: Vector, T: float) -> Vector:
-        p, v, theta = robot.p, robot.v, robot.theta  # type: ignore[attr-defined]
-        b, bv = ball.p, ball.v  # type: ignore[attr-defined]
+    def __call__(self, robot: _Heading, ball: _Moving, a_world: Vector, T: float) -> Vector:
+        """The safe world acceleration (m/s²) near the interceptor's a_world."""
+        p, v, theta, b, bv = robot.p, robot.v, robot.theta, ball.p, ball.v
         r = np.asarray(p, dtype=float) - np.asarray(b, dtype=float)
         gap = float(np.hypot(*r))
         speed = float(np.hypot(*bv))
