@@ -238,19 +238,55 @@ def intercept_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
             "premature_touches": m.get("premature_touches"), "collisions": m.get("collisions")}
 
 
-def intercept_summary(rows: list[dict[str, Any]]) -> list[str]:
-    lines = ["| variant | success | time (s) p10/p50/p90 | time / bound p10/p50/p90 | "
-             "success with a bounce | runs with premature touches |", "|---|---|---|---|---|---|"]
+Rows = list[dict[str, Any]]
+Column = tuple[str, Callable[[Rows], str]]  # header, and the cell from one variant's rows
+
+
+def _table(rows: Rows, columns: list[Column]) -> list[str]:
+    """A markdown table: one line per variant, a cell per column."""
+    lines = ["| variant | " + " | ".join(h for h, _ in columns) + " |",
+             "|---|" + "---|" * len(columns)]
     for variant, mine in _by_variant(rows):
-        ok = [r for r in mine if r["success"]]
-        bounced = [r for r in mine if r["bounce"]]
-        lines.append(f"| {variant} | {_rate(len(ok), len(mine))} | "
-                     f"{_percentiles([r['time_s'] for r in ok])} | "
-                     f"{_percentiles([r['ratio'] for r in ok if not r['bounce']])} | "
-                     f"{_rate(sum(r['success'] for r in bounced), len(bounced))} | "
-                     f"{sum(1 for r in mine if r['premature_touches'])} |")
-    return lines + ["", "Time: to possession. Ratios are over runs without a bounce (the bound "
-                        "assumes the ball's free path)."]
+        lines.append(f"| {variant} | " + " | ".join(cell(mine) for _, cell in columns) + " |")
+    return lines
+
+
+def _ok(mine: Rows) -> Rows:
+    return [r for r in mine if r["success"]]
+
+
+def _reached(mine: Rows) -> str:
+    """Success over the reachable cases."""
+    reachable = [r for r in mine if r["reachable"]]
+    return _rate(sum(r["success"] for r in reachable), len(reachable))
+
+
+def _path_ratio(header: str) -> Column:
+    return header, lambda mine: _percentiles([r["ratio"] for r in mine])
+
+
+# Columns of the avoid and dribble tables (their rows from `_clearance_row`).
+_VIOLATIONS: Column = ("clearance violations", lambda mine: str(sum(r["violation"] for r in mine)))
+_COLLISIONS: Column = ("collisions (runs)",
+                       lambda mine: str(sum(1 for r in mine if r["collisions"])))
+_TIME_P50: Column = ("time (s) p50", lambda mine: _median([r["time_s"] for r in _ok(mine)]))
+
+
+def intercept_summary(rows: list[dict[str, Any]]) -> list[str]:
+    def bounced(mine: Rows) -> str:
+        hit = [r for r in mine if r["bounce"]]
+        return _rate(sum(r["success"] for r in hit), len(hit))
+
+    return _table(rows, [
+        ("success", lambda mine: _rate(len(_ok(mine)), len(mine))),
+        ("time (s) p10/p50/p90", lambda mine: _percentiles([r["time_s"] for r in _ok(mine)])),
+        ("time / bound p10/p50/p90",
+         lambda mine: _percentiles([r["ratio"] for r in _ok(mine) if not r["bounce"]])),
+        ("success with a bounce", bounced),
+        ("runs with premature touches",
+         lambda mine: str(sum(1 for r in mine if r["premature_touches"]))),
+    ]) + ["", "Time: to possession. Ratios are over runs without a bounce (the bound "
+              "assumes the ball's free path)."]
 
 
 def _clearance_row(m: dict[str, Any], path: float | None, shortest: float) -> dict[str, Any]:
@@ -268,20 +304,14 @@ def avoid_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
 
 
 def avoid_summary(rows: list[dict[str, Any]]) -> list[str]:
-    lines = ["| variant | arrived (reachable) | clearance violations | collisions (runs) | "
-             "min clearance p10/p50/p90 (m) | path / shortest p10/p50/p90 | time (s) p50 |",
-             "|---|---|---|---|---|---|---|"]
-    for variant, mine in _by_variant(rows):
-        reachable = [r for r in mine if r["reachable"]]
-        lines.append(f"| {variant} | {_rate(sum(r['success'] for r in reachable), len(reachable))}"
-                     f" | {sum(r['violation'] for r in mine)} | "
-                     f"{sum(1 for r in mine if r['collisions'])} | "
-                     f"{_percentiles([r['min_clearance_m'] for r in mine])} | "
-                     f"{_percentiles([r['ratio'] for r in mine])} | "
-                     f"{_median([r['time_s'] for r in mine if r['success']])} |")
-    return lines + ["", f"A violation: min clearance below the margin minus "
-                        f"{100 * VIOLATION_SLACK_M:.0f} cm. Shortest: around the static obstacles "
-                        "(moving ones ignored), inflated by the robot's size and the margin."]
+    return _table(rows, [
+        ("arrived (reachable)", _reached), _VIOLATIONS, _COLLISIONS,
+        ("min clearance p10/p50/p90 (m)",
+         lambda mine: _percentiles([r["min_clearance_m"] for r in mine])),
+        _path_ratio("path / shortest p10/p50/p90"), _TIME_P50,
+    ]) + ["", f"A violation: min clearance below the margin minus "
+              f"{100 * VIOLATION_SLACK_M:.0f} cm. Shortest: around the static obstacles "
+              "(moving ones ignored), inflated by the robot's size and the margin."]
 
 
 def dribble_cases(n: int, seed: int, method: str) -> list[Case]:
@@ -321,21 +351,14 @@ def dribble_row(m: dict[str, Any], case: Case) -> dict[str, Any]:
 
 
 def dribble_summary(rows: list[dict[str, Any]]) -> list[str]:
-    lines = ["| variant | ball at goal (reachable) | ball lost | clearance violations | "
-             "collisions (runs) | ball path / shortest p10/p50/p90 | time (s) p50 |",
-             "|---|---|---|---|---|---|---|"]
-    for variant, mine in _by_variant(rows):
-        reachable = [r for r in mine if r["reachable"]]
-        lines.append(f"| {variant} | {_rate(sum(r['success'] for r in reachable), len(reachable))}"
-                     f" | {_rate(sum(bool(r['ball_lost']) for r in mine), len(mine))} | "
-                     f"{sum(r['violation'] for r in mine)} | "
-                     f"{sum(1 for r in mine if r['collisions'])} | "
-                     f"{_percentiles([r['ratio'] for r in mine])} | "
-                     f"{_median([r['time_s'] for r in mine if r['success']])} |")
-    return lines + ["", f"Clearance counts the robot's and the ball's surfaces; a violation is "
-                        f"below the margin minus {100 * VIOLATION_SLACK_M:.0f} cm. Shortest: the "
-                        "ball's, around the static obstacles inflated by the disc the robot "
-                        "sweeps about it and the margin."]
+    return _table(rows, [
+        ("ball at goal (reachable)", _reached),
+        ("ball lost", lambda mine: _rate(sum(bool(r["ball_lost"]) for r in mine), len(mine))),
+        _VIOLATIONS, _COLLISIONS, _path_ratio("ball path / shortest p10/p50/p90"), _TIME_P50,
+    ]) + ["", f"Clearance counts the robot's and the ball's surfaces; a violation is "
+              f"below the margin minus {100 * VIOLATION_SLACK_M:.0f} cm. Shortest: the "
+              "ball's, around the static obstacles inflated by the disc the robot "
+              "sweeps about it and the margin."]
 
 
 def _by_variant(rows: list[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
