@@ -167,22 +167,22 @@ def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> st
 def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_clear: float,
             moving_share: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """1-10 obstacles near the straight line from start to goal, some crossing it, each starting
-    on the field (one drawn outside it is left out)."""
+    on the field and `keep_clear` (plus its radius) from the start and the goal, where it is
+    at t = 0 (a crossing one is left out if it starts there, as is one drawn off the field)."""
     along, length = (goal - start) / np.linalg.norm(goal - start), float(np.linalg.norm(goal - start))
     normal = np.array([-along[1], along[0]])
     obstacles = []
     for _ in range(int(rng.integers(1, 11))):
         radius = float(rng.uniform(0.2, 0.35))
         centre = start + rng.uniform(0.2, 0.9) * length * along + rng.uniform(-1.5, 1.5) * normal
-        if min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < keep_clear + radius:
-            continue
         velocity = np.zeros(2)
         if rng.uniform() < moving_share:  # crossing the path, timed to meet it
             speed = rng.uniform(0.3, 2.0)
             side = 1.0 if rng.uniform() < 0.5 else -1.0
             velocity = -side * speed * normal
             centre = centre + side * speed * rng.uniform(1.0, 2.5) * normal
-        if np.any(np.abs(centre) > FIELD_HALF):  # a scenario's obstacles start on the field
+        if (min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < keep_clear + radius
+                or np.any(np.abs(centre) > FIELD_HALF)):  # scenarios start obstacles on the field
             continue
         obstacles.append((centre, velocity, radius))
     return obstacles
@@ -398,15 +398,19 @@ def run_case(scenario: Path, case: Case, out: Path) -> dict[str, Any]:
     return json.loads((out / "metrics.json").read_text())
 
 
-def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[str, ...] = ()
-              ) -> str:
+def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[str, ...] = (),
+              only: tuple[int, ...] = ()) -> str:
+    """Run the batch (`only`: just these case indices of the `runs` drawn) and summarise it."""
     batch = BATCHES[kind]
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     chosen = variants or batch.variants
-    with tqdm(total=runs * len(chosen), desc=kind, unit="run") as progress:
+    picked = [i for i in range(runs) if not only or i in only]
+    with tqdm(total=len(picked) * len(chosen), desc=kind, unit="run") as progress:
         for variant in chosen:
-            for i, case in enumerate(batch.cases(runs, seed, variant)):
+            cases = batch.cases(runs, seed, variant)
+            for i in picked:
+                case = cases[i]
                 m = run_case(SCENARIOS / batch.scenario, case, out_dir / variant / f"{i:04d}")
                 rows.append({"variant": variant, "run": i, **case.facts,
                              "success": bool(m.get("success")), **batch.row(m, case)})
@@ -415,7 +419,8 @@ def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[st
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    text = "\n".join([f"## Batch: {kind}, {runs} runs per variant (seed {seed})", "",
+    drawn = f"{runs} runs" if not only else f"runs {', '.join(map(str, picked))} of {runs}"
+    text = "\n".join([f"## Batch: {kind}, {drawn} per variant (seed {seed})", "",
                       *batch.summary(rows)]) + "\n"
     (out_dir / "summary.md").write_text(text)
     plot(rows, batch.ratio_label, out_dir / "batch.png")

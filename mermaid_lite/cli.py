@@ -175,6 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--variant", action="append", default=[], metavar="NAME",
                        help="only these variants (intercept: planned, ipng, tracking; avoid "
                             "and dribble: thesis, potential); default: all")
+    batch.add_argument("--case", action="append", type=int, default=[], metavar="I",
+                       help="only run I of the --runs drawn (repeatable), e.g. to look again at "
+                            "the failures listed in results.csv: same seed, same cases")
 
     record = commands.add_parser(
         "record", help="record a run to rerun and metrics",
@@ -247,7 +250,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "batch":
         from mermaid_lite.batch import run_batch
 
-        print(run_batch(args.kind, args.runs, args.out, args.seed, tuple(args.variant)))
+        print(run_batch(args.kind, args.runs, args.out, args.seed, tuple(args.variant),
+                        tuple(args.case)))
         return 0
     if args.command == "experiment":
         from mermaid_lite.experiments import run_experiment

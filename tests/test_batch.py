@@ -1,6 +1,9 @@
-"""Batch bookkeeping: rows from metrics and the summary tables (pure functions)."""
+"""Batch bookkeeping: generated layouts, rows from metrics and the summary tables (pure
+functions)."""
 
-from mermaid_lite.batch import Case, dribble_row, dribble_summary, intercept_summary
+import numpy as np
+
+from mermaid_lite.batch import FIELD_HALF, Case, _layout, dribble_row, dribble_summary, intercept_summary
 
 
 def _row(variant: str, success: bool, **extra) -> dict:
@@ -32,3 +35,14 @@ def test_summaries_count_per_variant() -> None:
     table = intercept_summary([_row("planned", True, bounce=True), _row("planned", False,
                                                                         premature_touches=2)])
     assert table[2].startswith("| planned | 50.0 % (1/2) |") and table[2].endswith("| 1 |")
+
+
+def test_layout_starts_every_obstacle_clear_of_start_and_goal_and_on_the_field() -> None:
+    rng = np.random.default_rng(3)
+    start, goal, keep_clear = np.array([-2.0, 0.0]), np.array([3.0, 1.0]), 0.8
+    layouts = [_layout(rng, start, goal, keep_clear, 0.5) for _ in range(200)]
+    moving = [o for layout in layouts for o in layout if o[1].any()]
+    assert len(moving) > 100  # crossing ones are drawn too, and checked where they start
+    for centre, _, radius in (o for layout in layouts for o in layout):
+        assert min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) >= keep_clear + radius
+        assert np.all(np.abs(centre) <= FIELD_HALF)
