@@ -567,6 +567,33 @@ def avoid_acceleration(
     return AvoidanceResult(a, plan.active, plan.blocking, plan.unreachable, plan.diagnostics)
 
 
+def guard_against_moving(
+    p: Vector,
+    v: Vector,
+    a_desired_world: Vector,
+    obstacles: Sequence[ObstacleInput],
+    params: AvoidanceParams,
+    T: float,
+) -> AvoidanceResult:
+    """The torque form (5.20)-(5.21) for a body steered by someone else's avoider, applied only
+    against moving obstacles (not in the thesis).
+
+    Dribbling (5.5), the avoider steers the ball and the robot follows it within the ball's
+    admissible motion, far below the robot's own: an obstacle crossing at up to 2 m/s, or
+    headed at the robot while it turns about the ball, cannot be got away from at that pace.
+    Here the robot's own command a_d (p, v: the robot's) goes through `avoid_acceleration`
+    with the robot's limits; its answer is taken only if a moving obstacle (faster than
+    params' static_speed_m_s) shaped it, else a_d is returned unchanged (static obstacles are
+    the steering avoider's, with its larger swept disc). Everything is world frame, SI.
+    """
+    result = avoid_acceleration(p, v, a_desired_world, obstacles, params, T)
+    moving = {k for k, o in enumerate(obstacles)
+              if math.hypot(*unpack_obstacle(o)[2:4]) > params.static_speed_m_s}
+    if result.active and moving.intersection(result.blocking):
+        return result
+    return AvoidanceResult(np.asarray(a_desired_world, dtype=np.float64), False, (), False)
+
+
 def with_ball_as_obstacle(
     obstacles: Sequence[ObstacleInput],
     ball_position: Sequence[float],

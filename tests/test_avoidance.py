@@ -37,6 +37,7 @@ from primitives.avoidance import (
     detour_angles,
     endpoint,
     endpoint_cost,
+    guard_against_moving,
     in_capture_funnel,
     entry_distance,
     headings_for_relative_angle,
@@ -728,3 +729,47 @@ def test_random_batch_reachability_agrees_with_the_oracle(
     """At t = 0 the avoider's unreachable flag matches the flood fill (static obstacles)."""
     for lay, run in random_batch:
         assert run.unreachable[0] == (not lay.reachable)
+
+
+# ---------------------------------------------------------------------------------------------
+# Guard against moving obstacles (a body steered by another avoider: dribbling)
+
+
+GUARD = AvoidanceParams.for_robot(ROBOT, horizon_s=1.0, static_speed_m_s=0.25)
+
+
+def _guarded_run(obstacle_v: tuple[float, float], guarded: bool) -> float:
+    """A robot creeping along +x at 0.3 m/s (what a dribbler asks for: hold the speed), an
+    obstacle of radius 0.3 m coming at it from 1.4 m ahead and 0.3 m aside; min clearance (m)."""
+    p, v = np.array([0.0, 0.0]), np.array([0.3, 0.0])
+    start = np.array([1.4, 0.3])
+    clearance = math.inf
+    for k in range(100):
+        o = start + np.array(obstacle_v) * k * T
+        a = np.zeros(2)
+        if guarded:
+            a = guard_against_moving(p, v, a, [Obstacle(tuple(o), obstacle_v, 0.3)], GUARD,
+                                     T).command_world
+        a = _clip(np.asarray(a), GUARD.max_accel_m_s2)
+        for _ in range(SUBSTEPS):
+            v = _clip(v + a * T / SUBSTEPS, GUARD.max_speed_m_s)
+            p = p + v * T / SUBSTEPS
+        clearance = min(clearance, float(np.linalg.norm(p - o)) - 0.3 - ROBOT.body_radius_m)
+    return clearance
+
+
+def test_guard_gets_out_of_the_way_of_an_obstacle_headed_at_the_robot() -> None:
+    assert _guarded_run((-1.8, 0.0), guarded=False) < 0.0  # held to its course: a collision
+    assert _guarded_run((-1.8, 0.0), guarded=True) >= GUARD.safety_margin_m - VIOLATION_TOL_M
+
+
+def test_guard_leaves_the_command_alone_unless_a_moving_obstacle_shapes_it() -> None:
+    p, v, a = np.zeros(2), np.array([0.3, 0.0]), np.array([0.1, 0.0])
+    static_ahead = [Obstacle((1.0, 0.1), (0.0, 0.0), 0.3)]  # the steering avoider's business
+    crossing_far = [Obstacle((1.0, 6.0), (0.0, -1.0), 0.3)]  # reaches the path after 6 s
+    for obstacles in (static_ahead, crossing_far, []):
+        result = guard_against_moving(p, v, a, obstacles, GUARD, T)
+        assert not result.active and np.array_equal(result.command_world, a)
+    headed = [Obstacle((1.0, 0.1), (-1.5, 0.0), 0.3)]
+    result = guard_against_moving(p, v, a, headed, GUARD, T)
+    assert result.active and result.blocking == (0,)

@@ -335,6 +335,7 @@ class DribbleBall(PrimitiveAction):
     """
 
     name = "dribble_ball"
+    GUARD_HORIZON_S = 1.0  # a moving obstacle this close in time makes the robot dodge it
 
     def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig,
                  avoidance: AvoidanceSpec) -> None:
@@ -342,6 +343,10 @@ class DribbleBall(PrimitiveAction):
         self._obstacles: tuple[ObstacleEstimate, ...] = ()
         self._heading = 0.0  # the robot's: the direction it pushes the ball in (rad, world)
         steered = avoidance.method != "none"
+        self._guard = (AvoidanceParams.for_robot(
+            robot, safety_margin_m=avoidance.safety_margin_m, horizon_s=self.GUARD_HORIZON_S,
+            static_speed_m_s=AvoidanceParams.for_dribbling(robot).static_speed_m_s)
+            if avoidance.method == "thesis" else None)
         self.dribbler = Dribbler(robot, ball, steer=self._steer if steered else None)
         if steered:
             self._avoider, self._avoid_params = avoider_for(
@@ -377,10 +382,28 @@ class DribbleBall(PrimitiveAction):
         ball_p, ball_v = np.array(beliefs.ball.position), np.array(beliefs.ball.velocity)
         self._arrived = (command.arrived and float(np.hypot(*ball_v)) < AT_REST_M_S
                          and float(np.hypot(*(ball_p - self.goal))) <= ARRIVED_M)
-        return ChassisCommand("acceleration", np.asarray(command.acceleration), "none",
-                              primitive="pushing" if command.pushing else "orbiting",
+        value, dodging = np.asarray(command.acceleration), False
+        if self._guard is not None and self._obstacles:
+            value, dodging = self._dodge(beliefs, value, period_s)
+        primitive = "dodging" if dodging else "pushing" if command.pushing else "orbiting"
+        return ChassisCommand("acceleration", value, "none", primitive=primitive,
                               markers={"goal": (float(self.goal[0]), float(self.goal[1]))},
-                              avoiding=command.steered)
+                              avoiding=command.steered or dodging)
+
+    def _dodge(self, beliefs: Beliefs, a_robot: np.ndarray, T: float) -> tuple[np.ndarray, bool]:
+        """The robot's own command against moving obstacles (`guard_against_moving`): the
+        dribbler's, unless a moving obstacle would break the robot's margin within
+        GUARD_HORIZON_S; the turning part is kept."""
+        theta, omega = beliefs.theta, float(beliefs.velocity[2])
+        v_world = beliefs.velocity[:2]
+        v_robot = B(theta).T @ v_world
+        a_world = world_acceleration(a_robot[:2], theta, omega, v_robot)
+        result = avoidance.guard_against_moving(beliefs.position, v_world, a_world,
+                                                self._obstacles, self._guard, T)
+        if not result.active:
+            return a_robot, False
+        linear = robot_acceleration(result.command_world, theta, omega, v_robot)
+        return np.array([*linear, a_robot[2]]), True
 
     def status(self) -> Status:
         if self._arrived:
