@@ -33,6 +33,7 @@ FIELD_HALF = (8.5, 5.5)  # m: cases are drawn inside the lines, with a margin
 VISIBLE_M = 4.5  # the camera sees 5 m: the ball's path must come this close to the robot
 VIOLATION_SLACK_M = 0.02  # a clearance below margin - this counts as a violation
 ARRIVE_BAND_M = 0.10  # the avoid task ends its path this close to the goal
+REACTION_S = 1.0  # a crossing obstacle keeps clear of the start for this long (s)
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,13 @@ def shortest_path_length(start: np.ndarray, goal: np.ndarray, discs: list[tuple[
     return length
 
 
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance (m) from point p to the segment from a to b."""
+    ab = b - a
+    k = float(np.clip((p - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + k * ab)))
+
+
 def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> str:
     items = [f"{{position={_toml(p)}, velocity={_toml(v)}, radius={r:.3f}}}"
              for p, v, r in obstacles]
@@ -167,8 +175,9 @@ def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> st
 def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_clear: float,
             moving_share: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """1-10 obstacles near the straight line from start to goal, some crossing it, each starting
-    on the field and `keep_clear` (plus its radius) from the start and the goal, where it is
-    at t = 0 (a crossing one is left out if it starts there, as is one drawn off the field)."""
+    on the field and `keep_clear` (plus its radius) from the start and the goal; a crossing
+    one stays that far from the start for its first REACTION_S too (one that would fall on a
+    robot at rest before it has seen it move tests the sensing delay, not the avoider)."""
     along, length = (goal - start) / np.linalg.norm(goal - start), float(np.linalg.norm(goal - start))
     normal = np.array([-along[1], along[0]])
     obstacles = []
@@ -181,7 +190,8 @@ def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_
             side = 1.0 if rng.uniform() < 0.5 else -1.0
             velocity = -side * speed * normal
             centre = centre + side * speed * rng.uniform(1.0, 2.5) * normal
-        if (min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) < keep_clear + radius
+        if (min(_segment_distance(start, centre, centre + REACTION_S * velocity),
+                np.linalg.norm(centre - goal)) < keep_clear + radius
                 or np.any(np.abs(centre) > FIELD_HALF)):  # scenarios start obstacles on the field
             continue
         obstacles.append((centre, velocity, radius))

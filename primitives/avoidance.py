@@ -567,31 +567,51 @@ def avoid_acceleration(
     return AvoidanceResult(a, plan.active, plan.blocking, plan.unreachable, plan.diagnostics)
 
 
-def guard_against_moving(
-    p: Vector,
-    v: Vector,
-    a_desired_world: Vector,
+def clear_orbit(
+    p_b: Vector,
+    theta_from: float,
+    theta_to: float,
+    holding_distance_m: float,
     obstacles: Sequence[ObstacleInput],
     params: AvoidanceParams,
-    T: float,
-) -> AvoidanceResult:
-    """The torque form (5.20)-(5.21) for a body steered by someone else's avoider, applied only
-    against moving obstacles (not in the thesis).
+    step_rad: float = 0.05,
+) -> tuple[float, float]:
+    """Where a robot turning about a ball may stand (not in the thesis): (θ', turn), rad.
 
-    Dribbling (5.5), the avoider steers the ball and the robot follows it within the ball's
-    admissible motion, far below the robot's own: an obstacle crossing at up to 2 m/s, or
-    headed at the robot while it turns about the ball, cannot be got away from at that pace.
-    Here the robot's own command a_d (p, v: the robot's) goes through `avoid_acceleration`
-    with the robot's limits; its answer is taken only if a moving obstacle (faster than
-    params' static_speed_m_s) shaped it, else a_d is returned unchanged (static obstacles are
-    the steering avoider's, with its larger swept disc). Everything is world frame, SI.
+    Dribbling, the robot's centre is at R_f = `holding_distance_m` behind the ball along its
+    heading, p_b - R_f (cos θ, sin θ) (4.29)-(4.30), so pushing the ball along θ needs that
+    pose. θ' is the heading nearest θ_to (world) whose pose keeps the robot's body (params'
+    body_radius_m: the robot alone's) the margin plus slack off every obstacle (at its present
+    position); `turn` is the signed angle from θ_from to θ' along the way round whose poses keep
+    the margin: the shorter one, else the other, else the shorter. The 5.5 avoider keeps the
+    ball's swept disc clear while the ball moves; a ball come to rest near an obstacle, or
+    steered away from one, would otherwise be pushed from inside the margin.
     """
-    result = avoid_acceleration(p, v, a_desired_world, obstacles, params, T)
-    moving = {k for k, o in enumerate(obstacles)
-              if math.hypot(*unpack_obstacle(o)[2:4]) > params.static_speed_m_s}
-    if result.active and moving.intersection(result.blocking):
-        return result
-    return AvoidanceResult(np.asarray(a_desired_world, dtype=np.float64), False, (), False)
+    obs = np.array([unpack_obstacle(o) for o in obstacles], dtype=float).reshape(-1, 5)
+    centre = np.asarray(p_b, dtype=float)
+
+    def gaps(phi: np.ndarray) -> np.ndarray:
+        """Least surface gap (m) of the robot's body over the obstacles, at each heading."""
+        pose = centre - holding_distance_m * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        d = np.hypot(pose[:, None, 0] - obs[None, :, 0], pose[:, None, 1] - obs[None, :, 1])
+        return np.min(d - obs[None, :, 4], axis=1) - params.body_radius_m
+
+    if not len(obs):
+        return theta_to, wrap_angle(theta_to - theta_from)
+    k = np.arange(int(math.pi / step_rad) + 1)
+    offsets = np.stack([k, -k], axis=1).ravel() * step_rad  # 0, +s, -s, +2s, ...
+    free = gaps(theta_to + offsets) >= params.safety_margin_m + params.slack_m
+    theta = wrap_angle(theta_to + float(offsets[int(np.argmax(free))])) if free.any() else theta_to
+    short = wrap_angle(theta - theta_from)
+
+    def clear(turn: float) -> bool:
+        phi = theta_from + np.linspace(0.0, turn, max(2, int(abs(turn) / step_rad) + 1))[1:]
+        return bool(np.all(gaps(phi) >= params.safety_margin_m))
+
+    if clear(short):
+        return theta, short
+    other = short - math.copysign(_TWO_PI, short)
+    return theta, (other if clear(other) else short)
 
 
 def with_ball_as_obstacle(
@@ -647,10 +667,13 @@ class BallAvoidance:
     the ball is a moving obstacle (`with_ball_as_obstacle`) until capture is ready, and the
     interceptor's world acceleration goes through the torque form (5.20)-(5.21).
 
-    Capture is ready while the robot is in the capture funnel (`in_capture_funnel`); once
-    ready, the funnel's angles widen by `hysteresis` so that noise does not toggle it. The
-    ball's disc gets the radius that keeps its centre `clearance_m` from the robot's centre
-    (params' body radius and margin included). Call it as the interceptor's `avoid` hook.
+    Capture is ready while the robot is in the capture funnel (`in_capture_funnel`), facing
+    the ball within heading_tol_rad plus the angle it can still turn through before contact
+    (½ turn_accel_rad_s2 t², t the gap to the face over the closing speed, at least
+    min_closing_m_s): far ahead of the ball the robot may still be turning. Once ready, the
+    funnel's angles widen by `hysteresis` so that noise does not toggle it. The ball's disc
+    gets the radius that keeps its centre `clearance_m` from the robot's centre (params' body
+    radius and margin included). Call it as the interceptor's `avoid` hook.
     """
 
     params: AvoidanceParams
@@ -658,6 +681,8 @@ class BallAvoidance:
     holding_distance_m: float
     half_angle_rad: float = 0.5
     heading_tol_rad: float = 0.35
+    turn_accel_rad_s2: float = 2.0
+    min_closing_m_s: float = 0.3
     hysteresis: float = 1.5
     rest_speed_m_s: float = 0.05
     ready: bool = False
@@ -675,9 +700,13 @@ class BallAvoidance:
         d = (np.asarray(bv, dtype=float) / speed if speed >= self.rest_speed_m_s
              else r / max(gap, 1e-9))
         bearing = math.atan2(-r[1], -r[0])
+        closing = -float((np.asarray(v, dtype=float) - np.asarray(bv, dtype=float)) @ r) / max(gap, 1e-9)
+        t_contact = max(gap - self.holding_distance_m, 0.0) / max(closing, self.min_closing_m_s)
+        turnable = 0.5 * self.turn_accel_rad_s2 * t_contact ** 2
         scale = self.hysteresis if self.ready else 1.0
         self.ready = in_capture_funnel(r, d, wrap_angle(theta - bearing), self.holding_distance_m,
-                                       scale * self.half_angle_rad, scale * self.heading_tol_rad)
+                                       scale * self.half_angle_rad,
+                                       scale * self.heading_tol_rad + turnable)
         radius = self.clearance_m - self.params.body_radius_m - self.params.safety_margin_m
         seen = with_ball_as_obstacle([], b, bv, radius, self.ready)
         return np.asarray(avoid_acceleration(p, v, a_world, seen, self.params, T).command_world)

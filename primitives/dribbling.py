@@ -804,11 +804,12 @@ class OrbitReference:
 
 def orbit_step(
     ref: OrbitReference, theta_f: float, T: float, omega_lim: float, alpha_lim: float,
-    pole: float,
+    pole: float, turn_rad: float | None = None,
 ) -> tuple[OrbitReference, float]:
     """(next reference, α_ref (rad/s²)): θ_ref turns towards θ_f with |ω| ≤ ω_lim, |ω̇| ≤ α_lim.
 
-    With e = wrap(θ_f - θ_ref): α_ref = clip(2a (ω* - ω_ref), ±α_lim) towards the rate
+    With e = wrap(θ_f - θ_ref) (or `turn_rad`, the signed angle to turn through when not the
+    shorter way: it differs from e by a multiple of 2π): α_ref = clip(2a (ω* - ω_ref), ±α_lim) towards the rate
     ω* = sign(e) min(ω_lim, sqrt(2 · 0.8 α_lim |e|), (a/2) |e|): for a small e a linear loop
     with the double pole s = -a, for a large one the rate from which 80% of α_lim still stops
     in time (the rest lets the rate loop catch up); update ω' = ω + α_ref T, θ' = θ + ω' T.
@@ -816,7 +817,7 @@ def orbit_step(
     the wrong side) and then overshoots; following this profile with α_ref feed-forward it only
     corrects a small tracking error.
     """
-    e = wrap_angle(theta_f - ref.theta)
+    e = wrap_angle(theta_f - ref.theta) if turn_rad is None else turn_rad
     omega_want = math.copysign(
         min(omega_lim, math.sqrt(1.6 * alpha_lim * abs(e)), 0.5 * pole * abs(e)), e)
     alpha_ref = float(np.clip(2.0 * pole * (omega_want - ref.omega), -alpha_lim, alpha_lim))
@@ -926,19 +927,26 @@ Steering = Callable[[Vector, Vector, Vector, float], Vector]
 """Obstacle avoidance on the ball's motion (section 5.5): (p_b, v_b, v_r, T) -> v'_r, the
 object controller's velocity reference (`velocity_reference`) made safe, m and m/s, world."""
 
+Standing = Callable[[Vector, float, float], tuple[float, float]]
+"""Where the robot may stand behind the ball: (p_b, θ_ref, θ_f) -> (θ'_f, turn), the push
+direction to use instead of θ_f and the signed turn from θ_ref to it (rad, world), e.g.
+`primitives.avoidance.clear_orbit`."""
+
 
 class Dribbler:
     """Drives the ball to a goal by pushing it (section 4.3): configure once, `step` per tick."""
 
     def __init__(
         self, robot: RobotConfig, ball: BallConfig, params: DribbleParams = DribbleParams(),
-        steer: Steering | None = None,
+        steer: Steering | None = None, standing: Standing | None = None,
     ) -> None:
         """`steer`, if given, is obstacle avoidance acting on the ball's motion (section 5.5):
         it gets the object controller's velocity reference v_r and returns a safe one
-        (`Steering`), which the object controller then follows (`steered_force`)."""
+        (`Steering`), which the object controller then follows (`steered_force`).
+        `standing`, if given, moves the push direction θ_f to where the robot may stand and
+        picks the way round the ball (`Standing`); without it the robot turns the shorter way."""
         self._robot, self._ball, self._params = robot, ball, params
-        self._steer = steer
+        self._steer, self._standing = steer, standing
         self.limits = admissible_ball_motion(robot, ball, params.design)
         self._J = wheel_jacobian(robot.wheel_angles_rad, robot.wheel_distance_m)
         self._R_f = robot.ball_holding_distance_m
@@ -986,6 +994,11 @@ class Dribbler:
         self._direction = filter_direction(self._direction, f, sigma_f,
                                            p.design.turn_rate_rad_s, T, p.direction_force_n, theta)
         theta_f = self._direction.theta
+        if self._orbit is None:
+            self._orbit = OrbitReference(theta, omega)
+        turn = None
+        if self._standing is not None:
+            theta_f, turn = self._standing(p_b, self._orbit.theta, theta_f)
 
         # Ball-centred frame (section 4.3.3) and the gate (4.50).
         q = np.array([pose[0] - p_b[0], pose[1] - p_b[1], theta])
@@ -1004,12 +1017,10 @@ class Dribbler:
             and push_enabled(theta, bearing, theta_f, err.distance_m, p, was_open))
 
         # θ̈_r: the torque law (3.43) following the orbit reference towards θ_f.
-        if self._orbit is None:
-            self._orbit = OrbitReference(theta, omega)
         omega_lim, alpha_lim = orbit_limits(self.limits, p.design, rob, float(np.linalg.norm(v_b)))
         orbit = self._orbit
         self._orbit, alpha_ref = orbit_step(orbit, theta_f, T, omega_lim, alpha_lim,
-                                            p.orbit_pole_rad_s)
+                                            p.orbit_pole_rad_s, turn)
         theta_ddot, self._orientation = orientation_torque(
             self._orientation, theta, OrientationReference(orbit.theta, orbit.omega, alpha_ref),
             T, p.orientation,

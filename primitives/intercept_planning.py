@@ -297,8 +297,9 @@ class PlanningParams:
     accel_margin, speed_margin: the shares of r α^a_MAX (less angular_reserve) and of r ω^a_MAX
       the planned box may load (the rest absorbs prediction errors, noise and the Ḃ v of
       turning, (3.15)).
-    angular_reserve: the share of r α^a_MAX kept out of the plan for α (which has what the
-      linear command leaves while planning).
+    angular_reserve: the share of r α^a_MAX kept out of the plan for α, which goes first
+      (`InterceptionParams.angular_share` of α^a_MAX at most: the plan's box and α's share
+      then add up to the wheels' accel_margin).
     closing_decel_m_s2, closing_accel_m_s2: a_c, the deceleration relative to the ball along
       the closing curve, and a_1, the acceleration towards it of a robot slower than the curve.
     line_targets_m, closing_fractions: the targets on the ball's path: u m ahead of its centre,
@@ -344,7 +345,7 @@ class PlanningParams:
 
     accel_margin: float = 0.88
     speed_margin: float = 0.95
-    angular_reserve: float = 0.08
+    angular_reserve: float = 0.13
     closing_decel_m_s2: float = 1.3
     closing_accel_m_s2: float = 1.6
     line_targets_m: tuple[float, ...] = (0.45, 0.55, 0.65)

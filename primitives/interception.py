@@ -68,8 +68,10 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
 (I-F) segment, with the speed shaped instead of a constant K), then the hold brakes. Choices:
 - PLANNED faces ∠(-d) (d: the ball's filtered direction of motion), the bearing λ(t) will have
   at contact, so the turn is made early and at the speed-dependent rate limit
-  turn_coupling_m_s2 / |ṗ_r| (1 m/s² of ω|v|); α then has the wheel budget the linear command
-  leaves (linear priority, 3.4). CLOSING and the hold face λ(t), low-pass filtered, with α first.
+  turn_coupling_m_s2 / |ṗ_r| (1 m/s² of ω|v|), with α first (its share of the wheels, which
+  the plan leaves out): with linear priority (3.4) the plan took the wheels and the heading,
+  shaped for an α it did not get, overshot the bearing by up to 1.2 rad at the end of the turn.
+  CLOSING and the hold face λ(t), low-pass filtered, with α first.
 - The hold brakes at C_rr g + 0.1 m/s² for 0.5 s (an early contact estimate must not speed up
   the meeting), then at K; pushing a ball (moving towards it) it brakes at 0.8 C_rr g at most,
   or the ball would roll off the face. A ball estimated R_f + release_m away again is lost:
@@ -1081,7 +1083,7 @@ class Interceptor:
         """PLANNED -> CLOSING -> BRAKING (the hold) -> DONE, back to PLANNED if the ball is lost.
 
         PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
-        wheel limits, α with what is left; the heading turns early to ∠(-d), the bearing of the
+        wheel limits beside α; the heading turns early to ∠(-d), the bearing of the
         ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
         (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on the ball's
         path within closing_entry_m and facing it (`on_closing_curve`): `closing_acceleration`
@@ -1172,7 +1174,7 @@ class Interceptor:
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
 
         # A fixed share of the wheels for the plan, so that t* stays consistent from tick to
-        # tick; α gets what the linear command leaves (linear priority, 3.4).
+        # tick; α keeps its share (angular_reserve) and goes first.
         cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
         cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
@@ -1187,8 +1189,7 @@ class Interceptor:
                              max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
         self._target = plan.target
         a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
-        a = self._fit(robot, self._avoided(robot, ball, a, 0.0, T), 0.0, T)
-        alpha *= largest_fit(lim.linear_wheels(a), lim.angular_wheels(alpha), lim.alpha_max_rad_s2)
+        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target))
 

@@ -33,11 +33,11 @@ from primitives.avoidance import (
     avoid_acceleration,
     avoid_velocity,
     beta,
+    clear_orbit,
     cluster_separates,
     detour_angles,
     endpoint,
     endpoint_cost,
-    guard_against_moving,
     in_capture_funnel,
     entry_distance,
     headings_for_relative_angle,
@@ -485,6 +485,12 @@ def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
     a_out = block(ahead, ball, a_in, 0.04)
     assert block.ready
     np.testing.assert_allclose(a_out, a_in)
+    # Ahead of it but turned away by 1.5 rad: ready far out (it can still turn before contact,
+    # 2.2 m at a closing speed of 1 m/s), not 0.7 m out.
+    for x, ready in ((2.5, True), (0.7, False)):
+        block.ready = False
+        block(_State((x, 0.0), (0.0, 0.0), theta=math.pi - 1.5), ball, a_in, 0.04)
+        assert block.ready is ready, x
     with pytest.raises(ValueError, match="clearance_m"):
         BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m)
 
@@ -732,10 +738,11 @@ def test_random_batch_reachability_agrees_with_the_oracle(
 
 
 # ---------------------------------------------------------------------------------------------
-# Guard against moving obstacles (a body steered by another avoider: dribbling)
+# The guard: the robot's own body and limits, short range (dribbling's dodge)
 
 
-GUARD = AvoidanceParams.for_robot(ROBOT, horizon_s=1.0, static_speed_m_s=0.25)
+GUARD = AvoidanceParams.for_robot(ROBOT, slack_m=0.0, horizon_s=1.0, lookahead_m=0.6,
+                                  static_speed_m_s=0.25)
 
 
 def _guarded_run(obstacle_v: tuple[float, float], guarded: bool) -> float:
@@ -748,8 +755,8 @@ def _guarded_run(obstacle_v: tuple[float, float], guarded: bool) -> float:
         o = start + np.array(obstacle_v) * k * T
         a = np.zeros(2)
         if guarded:
-            a = guard_against_moving(p, v, a, [Obstacle(tuple(o), obstacle_v, 0.3)], GUARD,
-                                     T).command_world
+            a = avoid_acceleration(p, v, a, [Obstacle(tuple(o), obstacle_v, 0.3)], GUARD,
+                                   T).command_world
         a = _clip(np.asarray(a), GUARD.max_accel_m_s2)
         for _ in range(SUBSTEPS):
             v = _clip(v + a * T / SUBSTEPS, GUARD.max_speed_m_s)
@@ -763,13 +770,39 @@ def test_guard_gets_out_of_the_way_of_an_obstacle_headed_at_the_robot() -> None:
     assert _guarded_run((-1.8, 0.0), guarded=True) >= GUARD.safety_margin_m - VIOLATION_TOL_M
 
 
-def test_guard_leaves_the_command_alone_unless_a_moving_obstacle_shapes_it() -> None:
+def test_guard_acts_only_on_what_is_close_in_time_or_distance() -> None:
     p, v, a = np.zeros(2), np.array([0.3, 0.0]), np.array([0.1, 0.0])
-    static_ahead = [Obstacle((1.0, 0.1), (0.0, 0.0), 0.3)]  # the steering avoider's business
-    crossing_far = [Obstacle((1.0, 6.0), (0.0, -1.0), 0.3)]  # reaches the path after 6 s
-    for obstacles in (static_ahead, crossing_far, []):
-        result = guard_against_moving(p, v, a, obstacles, GUARD, T)
+    for far in ([Obstacle((1.8, 0.1), (0.0, 0.0), 0.3)],    # static, 0.8 m beyond its reach
+                [Obstacle((1.0, 6.0), (0.0, -1.0), 0.3)]):  # crossing the path after 6 s
+        result = avoid_acceleration(p, v, a, far, GUARD, T)
         assert not result.active and np.array_equal(result.command_world, a)
-    headed = [Obstacle((1.0, 0.1), (-1.5, 0.0), 0.3)]
-    result = guard_against_moving(p, v, a, headed, GUARD, T)
-    assert result.active and result.blocking == (0,)
+    for near in ([Obstacle((1.05, 0.1), (0.0, 0.0), 0.3)],   # its margin 0.4 m ahead
+                 [Obstacle((1.0, 0.1), (-1.5, 0.0), 0.3)]):  # headed at it
+        assert avoid_acceleration(p, v, a, near, GUARD, T).active
+
+
+def test_clear_orbit_stands_the_robot_off_obstacles_and_goes_round_the_free_side() -> None:
+    """A ball at the origin, an obstacle of radius 0.25 m 0.9 m to its east: pushing the ball
+    west needs the robot east of it, inside the margin; the nearest push direction that keeps
+    it out is taken. With the obstacle 0.9 m south, from heading 0 (robot west of the ball) to
+    a push west-north-west (robot east of it) the shorter way passes south, by the obstacle:
+    the robot goes round the north instead."""
+    params = AvoidanceParams.for_robot(ROBOT)  # margin 0.10, slack 0.05
+    r_f = ROBOT.ball_holding_distance_m
+
+    def gaps(headings: np.ndarray, centre: tuple[float, float]) -> np.ndarray:
+        poses = -r_f * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+        return np.linalg.norm(poses - centre, axis=-1) - 0.25 - ROBOT.body_radius_m
+
+    east = [Obstacle((0.9, 0.0), (0.0, 0.0), 0.25)]
+    theta, _ = clear_orbit(ORIGIN, 0.0, math.pi, r_f, east, params)
+    assert gaps(np.array(theta), (0.9, 0.0)) >= params.safety_margin_m + params.slack_m
+    assert 0.5 < abs(theta) < math.pi - 0.5  # the nearest: pushing across, not towards it
+    assert clear_orbit(ORIGIN, 0.0, 1.0, r_f, [], params) == (1.0, 1.0)
+    south = [Obstacle((0.0, -0.9), (0.0, 0.0), 0.25)]
+    target, turn = clear_orbit(ORIGIN, 0.0, math.pi - 0.2, r_f, south, params)
+    assert target == pytest.approx(math.pi - 0.2)
+    assert turn == pytest.approx(-math.pi - 0.2)  # the long way, through the north
+    assert np.all(gaps(np.linspace(0.0, turn, 60), (0.0, -0.9)) >= params.safety_margin_m)
+    assert np.any(gaps(np.linspace(0.0, math.pi - 0.2, 60), (0.0, -0.9))
+                  < params.safety_margin_m)  # the shorter way would not have kept it

@@ -3,7 +3,7 @@ functions)."""
 
 import numpy as np
 
-from mermaid_lite.batch import FIELD_HALF, Case, _layout, dribble_row, dribble_summary, intercept_summary
+from mermaid_lite.batch import FIELD_HALF, REACTION_S, Case, _layout, dribble_row, dribble_summary, intercept_summary
 
 
 def _row(variant: str, success: bool, **extra) -> dict:
@@ -38,11 +38,14 @@ def test_summaries_count_per_variant() -> None:
 
 
 def test_layout_starts_every_obstacle_clear_of_start_and_goal_and_on_the_field() -> None:
+    """Where it starts, and a crossing one for its first REACTION_S as well."""
     rng = np.random.default_rng(3)
     start, goal, keep_clear = np.array([-2.0, 0.0]), np.array([3.0, 1.0]), 0.8
     layouts = [_layout(rng, start, goal, keep_clear, 0.5) for _ in range(200)]
     moving = [o for layout in layouts for o in layout if o[1].any()]
     assert len(moving) > 100  # crossing ones are drawn too, and checked where they start
-    for centre, _, radius in (o for layout in layouts for o in layout):
+    for centre, velocity, radius in (o for layout in layouts for o in layout):
         assert min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) >= keep_clear + radius
         assert np.all(np.abs(centre) <= FIELD_HALF)
+        reach = centre + np.linspace(0.0, REACTION_S, 21)[:, None] * velocity
+        assert np.min(np.linalg.norm(reach - start, axis=1)) >= keep_clear + radius - 1e-9

@@ -335,7 +335,8 @@ class DribbleBall(PrimitiveAction):
     """
 
     name = "dribble_ball"
-    GUARD_HORIZON_S = 1.0  # a moving obstacle this close in time makes the robot dodge it
+    GUARD_HORIZON_S = 1.0  # s: a moving obstacle this close in time makes the robot dodge it
+    GUARD_LOOKAHEAD_M = 0.6  # m: a static one this close along the robot's motion
 
     def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig,
                  avoidance: AvoidanceSpec) -> None:
@@ -344,10 +345,13 @@ class DribbleBall(PrimitiveAction):
         self._heading = 0.0  # the robot's: the direction it pushes the ball in (rad, world)
         steered = avoidance.method != "none"
         self._guard = (AvoidanceParams.for_robot(
-            robot, safety_margin_m=avoidance.safety_margin_m, horizon_s=self.GUARD_HORIZON_S,
+            robot, safety_margin_m=avoidance.safety_margin_m, slack_m=0.0,
+            horizon_s=self.GUARD_HORIZON_S, lookahead_m=self.GUARD_LOOKAHEAD_M,
             static_speed_m_s=AvoidanceParams.for_dribbling(robot).static_speed_m_s)
             if avoidance.method == "thesis" else None)
-        self.dribbler = Dribbler(robot, ball, steer=self._steer if steered else None)
+        self._holding_m = robot.ball_holding_distance_m
+        self.dribbler = Dribbler(robot, ball, steer=self._steer if steered else None,
+                                 standing=self._standing if self._guard is not None else None)
         if steered:
             self._avoider, self._avoid_params = avoider_for(
                 avoidance.method, robot, avoidance.safety_margin_m, dribbling=True,
@@ -365,6 +369,11 @@ class DribbleBall(PrimitiveAction):
                                               heading_rad=self._heading)
         self._unreachable = result.unreachable
         return np.asarray(result.command_world)
+
+    def _standing(self, p_b: np.ndarray, theta_ref: float, theta_f: float) -> tuple[float, float]:
+        """Push only from where the robot's body keeps the margin (`clear_orbit`)."""
+        return avoidance.clear_orbit(p_b, theta_ref, theta_f, self._holding_m, self._obstacles,
+                                     self._guard)
 
     def initialise(self, beliefs: Beliefs) -> None:
         self.dribbler.reset()
@@ -391,15 +400,19 @@ class DribbleBall(PrimitiveAction):
                               avoiding=command.steered or dodging)
 
     def _dodge(self, beliefs: Beliefs, a_robot: np.ndarray, T: float) -> tuple[np.ndarray, bool]:
-        """The robot's own command against moving obstacles (`guard_against_moving`): the
-        dribbler's, unless a moving obstacle would break the robot's margin within
-        GUARD_HORIZON_S; the turning part is kept."""
+        """The robot's own command through the torque form (5.20)-(5.21) for its own body and
+        limits (not in the thesis): the dribbler's, unless the robot would break its margin
+        within GUARD_HORIZON_S of a moving obstacle or GUARD_LOOKAHEAD_M of a static one; the
+        turning part is kept. The 5.5 avoider steers the ball, and the robot follows it
+        within the ball's admissible motion, far below its own: an obstacle crossing at up to
+        2 m/s, or headed at the robot while it turns about the ball, cannot be got away from at
+        that pace, and the robot, lagging its place behind the ball, can cut a corner."""
         theta, omega = beliefs.theta, float(beliefs.velocity[2])
         v_world = beliefs.velocity[:2]
         v_robot = B(theta).T @ v_world
         a_world = world_acceleration(a_robot[:2], theta, omega, v_robot)
-        result = avoidance.guard_against_moving(beliefs.position, v_world, a_world,
-                                                self._obstacles, self._guard, T)
+        result = avoidance.avoid_acceleration(beliefs.position, v_world, a_world,
+                                              self._obstacles, self._guard, T)
         if not result.active:
             return a_robot, False
         linear = robot_acceleration(result.command_world, theta, omega, v_robot)
