@@ -684,21 +684,20 @@ class BallAvoidance:
     turn_accel_rad_s2: float = 2.0
     min_closing_m_s: float = 0.3
     hysteresis: float = 1.5
-    rest_speed_m_s: float = 0.05
     ready: bool = False
 
     def __post_init__(self) -> None:
         if not self.clearance_m > self.params.body_radius_m + self.params.safety_margin_m:
             raise ValueError("clearance_m must exceed the body radius plus the safety margin")
 
-    def __call__(self, robot: _Heading, ball: _Moving, a_world: Vector, T: float) -> Vector:
-        """The safe world acceleration (m/s²) near the interceptor's a_world."""
+    def __call__(self, robot: _Heading, ball: _Moving, a_world: Vector, T: float,
+                 approach: Vector) -> Vector:
+        """The safe world acceleration (m/s²) near the interceptor's a_world; `approach`: the
+        unit vector from the ball to the side the robot meets it from (world)."""
         p, v, theta, b, bv = robot.p, robot.v, robot.theta, ball.p, ball.v
         r = np.asarray(p, dtype=float) - np.asarray(b, dtype=float)
         gap = float(np.hypot(*r))
-        speed = float(np.hypot(*bv))
-        d = (np.asarray(bv, dtype=float) / speed if speed >= self.rest_speed_m_s
-             else r / max(gap, 1e-9))
+        d = np.asarray(approach, dtype=float)
         bearing = math.atan2(-r[1], -r[0])
         closing = -float((np.asarray(v, dtype=float) - np.asarray(bv, dtype=float)) @ r) / max(gap, 1e-9)
         t_contact = max(gap - self.holding_distance_m, 0.0) / max(closing, self.min_closing_m_s)

@@ -338,6 +338,10 @@ class PlanningParams:
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
+    side_switch_s: the same for the side a rolling ball is met from (ahead of it or behind).
+    chase_rest_s, chase_range_m: a rolling ball is caught up from behind only if it would come
+      to rest by itself within chase_rest_s (pushed from behind, it cannot be stopped any
+      sooner) and rolls away from a robot within chase_range_m of it.
     turn_coupling_m_s2: while planning, the heading may turn at ω ≤ this / |ṗ_r| (the ω|v| of
       linear acceleration turning costs, (3.15); `InterceptionParams.turn_coupling_m_s2` in
       the other modes).
@@ -366,6 +370,9 @@ class PlanningParams:
     hold_bearing_tol_rad: float = 0.35
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
+    side_switch_s: float = 0.3
+    chase_rest_s: float = 4.0
+    chase_range_m: float = 1.5
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
@@ -409,8 +416,9 @@ class PlanningParams:
             raise ValueError("closing_fractions must be non-empty, each in [0, 1]")
         if math.hypot(self.side_ahead_m, self.side_offset_m) <= self.clearance_m:
             raise ValueError("the side targets must lie beyond clearance_m")
-        if not self.switch_bonus_s >= 0.0:
-            raise ValueError(f"switch_bonus_s must be >= 0, got {self.switch_bonus_s!r}")
+        for name in ("switch_bonus_s", "side_switch_s", "chase_rest_s", "chase_range_m"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
 
 BallPath = Callable[[Array], tuple[Array, Array]]

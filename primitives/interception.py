@@ -91,6 +91,7 @@ from numpy.typing import ArrayLike
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from primitives.intercept_planning import (
+    ApproachPlan,
     PlanningParams,
     closing_acceleration,
     on_closing_curve,
@@ -883,8 +884,11 @@ def _first_pass_on_path(robot: RobotState,
 # ------------------------------------------------------------------------------------------
 
 
-Avoidance = Callable[[RobotState, BallState, Vector, float], Vector]
-"""Ball avoidance of figure 12 / section 5.5: (robot, ball, desired p̈ (m/s², world), T) -> p̈."""
+Avoidance = Callable[[RobotState, BallState, Vector, float, Vector], Vector]
+"""Ball avoidance of figure 12 / section 5.5: (robot, ball, desired p̈ (m/s², world), T,
+approach) -> p̈; approach: the unit vector (world) from the ball towards where the robot will
+meet it (its direction of motion, or the robot's side of a ball at rest; mode "planned": the
+side it plans for, behind a ball it catches up)."""
 
 
 class Interceptor:
@@ -944,6 +948,7 @@ class Interceptor:
         self._T = 0.04  # the last measured period (s)
         self._bearing_filtered: float | None = None  # mode "planned": λ(t), low-pass (rad)
         self._target: str | None = None  # mode "planned": the target planned for last
+        self._behind = False  # mode "planned": approaching a rolling ball from behind it
 
     @property
     def mode(self) -> InterceptionMode:
@@ -1045,7 +1050,8 @@ class Interceptor:
         """`a` (robot frame) through the ball avoidance, if any, back into the wheel limits."""
         if self.avoid is None:
             return a
-        a_w = self.avoid(robot, ball, _world_of(a, robot.theta, robot.omega, robot.v), T)
+        a_w = self.avoid(robot, ball, _world_of(a, robot.theta, robot.omega, robot.v), T,
+                         self._approach(robot, ball))
         a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
         lim = self.limits
         return np.asarray(largest_fit(lim.angular_wheels(alpha), lim.linear_wheels(a),
@@ -1101,6 +1107,11 @@ class Interceptor:
         r = robot.p - ball.p
         gap = float(np.hypot(*r))
         d = self._approach_direction(robot, ball, gap)
+        plan = None
+        if self._mode is InterceptionMode.PLANNED:
+            plan = self._choose_side(robot, ball, d, T)
+        if self._behind:
+            d = -d
         n = np.array([-d[1], d[0]])
         rel = robot.v - ball.v
         u, w, du, dw = float(r @ d), float(r @ n), float(rel @ d), float(rel @ n)
@@ -1173,8 +1184,31 @@ class Interceptor:
                           alpha, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
 
-        # A fixed share of the wheels for the plan, so that t* stays consistent from tick to
-        # tick; α keeps its share (angular_reserve) and goes first.
+        if plan is None:  # just back to PLANNED from CLOSING or the hold
+            plan = self._plan(robot, ball, d, T)
+        self._target = plan.target
+        a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
+        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
+        return self._out(a, alpha, robot, InterceptionDiagnostics(
+            **diag, t_meet=plan.t_meet, target=plan.target))
+
+    def _approach(self, robot: RobotState, ball: BallState) -> Vector:
+        """The side the robot meets the ball from (`Avoidance`'s approach)."""
+        if self.planned and self._direction is not None:
+            return -self._direction if self._behind else self._direction
+        speed = float(np.hypot(*ball.v))
+        if speed >= self.params.rest_speed_m_s:
+            return ball.v / speed
+        r = robot.p - ball.p
+        gap = float(np.hypot(*r))
+        return r / gap if gap > 0.0 else np.array([1.0, 0.0])
+
+    def _plan(self, robot: RobotState, ball: BallState, d: Vector, T: float,
+              previous: str | None = None) -> ApproachPlan:
+        """`plan_approach` to the ball's path along d (ahead of the ball, or behind it for
+        d = -v̂), within a fixed share of the wheels so that t* stays consistent from tick to
+        tick (α keeps its share, angular_reserve, and goes first)."""
+        prm, pl, lim = self.params, self.params.planning, self.limits
         cap_a = lim.r_m * lim.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
         cap_v = (lim.r_m * lim.omega_max_rad_s * pl.speed_margin
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
@@ -1185,13 +1219,35 @@ class Interceptor:
         # The box must fit the wheels at the present heading and at ∠(-d), which the robot
         # turns to on the way: the deceleration planned for is then still there at the end.
         headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
-        plan = plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
-                             max(cap_v, 0.1), r_f, v_c, T, pl, self._target)
-        self._target = plan.target
-        a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
-        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
-        return self._out(a, alpha, robot, InterceptionDiagnostics(
-            **diag, t_meet=plan.t_meet, target=plan.target))
+        return plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
+                             max(cap_v, 0.1), prm.holding_distance_m, prm.contact_speed_m_s,
+                             T, pl, previous)
+
+    def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
+                     ) -> ApproachPlan:
+        """While planning for a rolling ball: meet it ahead (d, as in 4.2) or catch it up from
+        behind (-d, not in the thesis), whichever plan is sooner to contact (the present side
+        by switch_bonus_s); a ball at rest is approached from the robot's side. From behind,
+        the face closes on the ball at v_c and the hold then pushes it (braking below C_rr g):
+        a slow ball rolling away is caught without going round it (a ball the face knocked
+        ahead, most often). Robot and ball then stop no sooner than the ball would by itself, so
+        only a ball that comes to rest within chase_rest_s, rolling away from a robot within
+        chase_range_m of it, is caught up (farther out, meeting it ahead was as fast)."""
+        pl = self.params.planning
+        rest_in = float(np.hypot(*ball.v)) / self.params.ball.deceleration_m_s2
+        r = robot.p - ball.p
+        behind_it = float(r @ d) < 0.0 and float(np.hypot(*r)) <= pl.chase_range_m
+        if not self._direction_moving or rest_in > pl.chase_rest_s or not (behind_it
+                                                                           or self._behind):
+            self._behind = False
+            return self._plan(robot, ball, d, T, self._target)
+        mine, other = (-d, d) if self._behind else (d, -d)
+        keep = self._plan(robot, ball, mine, T, self._target)
+        switch = self._plan(robot, ball, other, T)
+        if switch.t_total + pl.side_switch_s < keep.t_total:
+            self._behind = not self._behind
+            return switch
+        return keep
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then

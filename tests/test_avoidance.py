@@ -479,17 +479,17 @@ def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
     ball = _State((0.0, 0.0), (1.0, 0.0))
     beside = _State((0.2, 0.6), (0.0, -1.0), theta=-math.pi / 2)  # closing on it sideways
     a_in = np.array([0.0, -2.0])
-    a_out = block(beside, ball, a_in, 0.04)
+    a_out = block(beside, ball, a_in, 0.04, (1.0, 0.0))
     assert not block.ready and a_out[1] > a_in[1] + 0.5
     ahead = _State((0.7, 0.0), (0.5, 0.0), theta=math.pi)  # in front, facing it
-    a_out = block(ahead, ball, a_in, 0.04)
+    a_out = block(ahead, ball, a_in, 0.04, (1.0, 0.0))
     assert block.ready
     np.testing.assert_allclose(a_out, a_in)
     # Ahead of it but turned away by 1.5 rad: ready far out (it can still turn before contact,
     # 2.2 m at a closing speed of 1 m/s), not 0.7 m out.
     for x, ready in ((2.5, True), (0.7, False)):
         block.ready = False
-        block(_State((x, 0.0), (0.0, 0.0), theta=math.pi - 1.5), ball, a_in, 0.04)
+        block(_State((x, 0.0), (0.0, 0.0), theta=math.pi - 1.5), ball, a_in, 0.04, (1.0, 0.0))
         assert block.ready is ready, x
     with pytest.raises(ValueError, match="clearance_m"):
         BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m)

@@ -545,7 +545,8 @@ def test_tracking_mode_never_uses_ipng_and_ball_at_rest_ends_at_i_facing_it() ->
 def test_avoidance_hook_shapes_tracking_and_ipng_but_not_braking() -> None:
     calls: list[InterceptionMode] = []
 
-    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float) -> np.ndarray:
+    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float,
+                   approach: np.ndarray) -> np.ndarray:
         calls.append(ic.mode)
         return np.zeros(2)
 
@@ -797,7 +798,8 @@ def test_planned_mode_is_accepted_and_validated() -> None:
 def test_planned_mode_avoids_through_the_hook_while_planning_only() -> None:
     calls: list[InterceptionMode] = []
 
-    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float) -> np.ndarray:
+    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float,
+                   approach: np.ndarray) -> np.ndarray:
         calls.append(ic.mode)
         return np.zeros(2)
 
@@ -1041,8 +1043,8 @@ def test_table4_planned_with_the_ball_avoided_until_it_is_ahead() -> None:
     (`with_ball_as_obstacle`) until the robot is in front of it (capture ready)."""
     avoidance = AvoidanceParams.for_robot(ROBOT)
 
-    def avoid(robot: RobotState, ball: BallState, a: np.ndarray, T_: float) -> np.ndarray:
-        d = ball.v / np.hypot(*ball.v)
+    def avoid(robot: RobotState, ball: BallState, a: np.ndarray, T_: float,
+              d: np.ndarray) -> np.ndarray:
         r = robot.p - ball.p
         ready = r @ d > 0.3 and abs(r @ np.array([-d[1], d[0]])) < r @ d
         obstacles = with_ball_as_obstacle([], ball.p, ball.v, ROBOT.ball_radius_m, ready)
@@ -1086,3 +1088,27 @@ def test_planned_mode_gains_possession_near_the_bound(possession_batches, capsys
                                 if run.first_touch is not None and not run.first_touch[1])
     assert touched_first_outside <= 1  # the ball meets the front, through I
     assert sum(b for _, _, b in planned) >= 5  # bounces are in the set
+
+
+def test_planned_catches_up_a_slow_ball_rolling_away_from_behind() -> None:
+    """A ball 0.8 m ahead of a robot at rest, rolling away at 0.4 m/s (at rest in 2.7 s): the
+    robot closes on it from behind and has it in 1.3 s, never passing it; met ahead (the side
+    choice off) the robot goes round it, knocks it with its side and needs three times longer."""
+    outcome = {}
+    for chase_rest_s in (PARAMS_PRODUCT.planning.chase_rest_s, 0.0):
+        params = dataclasses.replace(PARAMS_PRODUCT, planning=dataclasses.replace(
+            PARAMS_PRODUCT.planning, chase_rest_s=chase_rest_s))
+        ahead = []
+
+        class Spy(Interceptor):
+            def step(self, robot: RobotState, ball: BallState, T_: float) -> InterceptionCommand:
+                ahead.append(float(robot.p[0] - ball.p[0]))  # the ball rolls along +x
+                return super().step(robot, ball, T_)
+
+        run = simulate_possession(Spy(params, LIM, "planned"), (0.0,) * 6, np.array([0.8, 0.0]),
+                                  np.array([0.4, 0.0]), params.ball.deceleration_m_s2, seed=3)
+        outcome[chase_rest_s > 0.0] = (run, max(ahead))
+    (chased, farthest), (met_ahead, _) = outcome[True], outcome[False]
+    assert chased.t is not None and chased.t < 2.0 and chased.bad_touches == 0
+    assert farthest < -ROBOT.ball_holding_distance_m + 0.05  # always behind the ball
+    assert met_ahead.t is None or met_ahead.t > 2.0 * chased.t
