@@ -76,6 +76,9 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
   the meeting), then at K; pushing a ball (moving towards it) it brakes at 0.8 C_rr g at most,
   or the ball would roll off the face. A ball estimated R_f + release_m away again is lost:
   back to PLANNED.
+- A slow ball rolling away from a robot close behind it (a ball the face knocked ahead, most
+  often) is caught up from behind (d reversed) when that plan is sooner: going round it to
+  meet it ahead took seconds and often knocked it again (`Interceptor._choose_side`).
 """
 
 from __future__ import annotations
@@ -1227,7 +1230,7 @@ class Interceptor:
                      ) -> ApproachPlan:
         """While planning for a rolling ball: meet it ahead (d, as in 4.2) or catch it up from
         behind (-d, not in the thesis), whichever plan is sooner to contact (the present side
-        by switch_bonus_s); a ball at rest is approached from the robot's side. From behind,
+        by side_switch_s); a ball at rest is approached from the robot's side. From behind,
         the face closes on the ball at v_c and the hold then pushes it (braking below C_rr g):
         a slow ball rolling away is caught without going round it (a ball the face knocked
         ahead, most often). Robot and ball then stop no sooner than the ball would by itself, so

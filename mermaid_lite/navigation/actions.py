@@ -328,7 +328,9 @@ class DribbleBall(PrimitiveAction):
     The avoider (velocity form (5.3)-(5.4)) makes the object controller's velocity reference
     safe for the ball, with the dribbling radius and the ball's admissible motion
     (`avoider_for`); the object controller then follows it (`primitives.dribbling`,
-    `steered_force`). Without a ball estimate it stops. Succeeds once the ball is at rest at
+    `steered_force`). With the thesis' avoider the robot also pushes only from where its own
+    body keeps the margin (`clear_orbit`) and dodges what would break it (`_dodge`), neither
+    in the thesis. Without a ball estimate it stops. Succeeds once the ball is at rest at
     the goal (within ARRIVED_M);
     fails while the avoider finds the goal unreachable (the ball is then brought to rest short
     of the obstacles, held).
