@@ -159,10 +159,13 @@ def axis_wheel_coefficients(limits: WheelLimits, theta: ArrayLike, e1: ArrayLike
 
 
 def box_load(c1: Array, c2: Array, x1: ArrayLike, x2: ArrayLike) -> Array:
-    """max_i c1_i |x1| + c2_i |x2| (broadcast over x1, x2): the largest rim value of the box."""
+    """max_i c1_i |x1| + c2_i |x2| (broadcast over x1, x2): the largest rim value of the box
+    (inf for an infinite side, also on a wheel that does not feel it: 0 · inf is not 0 here)."""
     a1 = np.abs(np.asarray(x1, dtype=np.float64))[..., None]
     a2 = np.abs(np.asarray(x2, dtype=np.float64))[..., None]
-    return np.asarray((c1 * a1 + c2 * a2).max(axis=-1))
+    with np.errstate(invalid="ignore"):
+        load = (c1 * a1 + c2 * a2).max(axis=-1)
+    return np.asarray(np.where(np.isinf(a1[..., 0]) | np.isinf(a2[..., 0]), np.inf, load))
 
 
 # ------------------------------------------------------------------------------------------
