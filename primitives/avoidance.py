@@ -699,7 +699,8 @@ class BallAvoidance:
         gap = float(np.hypot(*r))
         d = np.asarray(approach, dtype=float)
         bearing = math.atan2(-r[1], -r[0])
-        closing = -float((np.asarray(v, dtype=float) - np.asarray(bv, dtype=float)) @ r) / max(gap, 1e-9)
+        rel = np.asarray(v, dtype=float) - np.asarray(bv, dtype=float)
+        closing = -float(rel @ r) / max(gap, 1e-9)  # m/s, towards the ball
         t_contact = max(gap - self.holding_distance_m, 0.0) / max(closing, self.min_closing_m_s)
         turnable = 0.5 * self.turn_accel_rad_s2 * t_contact ** 2
         scale = self.hysteresis if self.ready else 1.0

@@ -811,8 +811,9 @@ def orbit_step(
     With e = wrap(θ_f - θ_ref) (or `turn_rad`, the signed angle to turn through when not the
     shorter way: it differs from e by a multiple of 2π): α_ref = clip(2a (ω* - ω_ref), ±α_lim)
     towards the rate ω* = sign(e) min(ω_lim, sqrt(2 · 0.8 α_lim |e|), (a/2) |e|): for a small e
-    a linear loop with the double pole s = -a, for a large one the rate from which 80% of α_lim still stops
-    in time (the rest lets the rate loop catch up); update ω' = ω + α_ref T, θ' = θ + ω' T.
+    a linear loop with the double pole s = -a, for a large one the rate from which 80% of α_lim
+    still stops in time (the rest lets the rate loop catch up); update ω' = ω + α_ref T,
+    θ' = θ + ω' T.
     The torque law (3.43) saturates on a large step of its reference (π when the robot starts on
     the wrong side) and then overshoots; following this profile with α_ref feed-forward it only
     corrects a small tracking error.

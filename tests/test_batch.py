@@ -3,7 +3,8 @@ functions)."""
 
 import numpy as np
 
-from mermaid_lite.batch import FIELD_HALF, REACTION_S, Case, _layout, dribble_row, dribble_summary, intercept_summary
+from mermaid_lite.batch import (FIELD_HALF, REACTION_S, Case, _layout, dribble_row, dribble_summary,
+                                intercept_summary)
 
 
 def _row(variant: str, success: bool, **extra) -> dict:
@@ -45,7 +46,8 @@ def test_layout_starts_every_obstacle_clear_of_start_and_goal_and_on_the_field()
     moving = [o for layout in layouts for o in layout if o[1].any()]
     assert len(moving) > 100  # crossing ones are drawn too, and checked where they start
     for centre, velocity, radius in (o for layout in layouts for o in layout):
-        assert min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal)) >= keep_clear + radius
+        clear_of = min(np.linalg.norm(centre - start), np.linalg.norm(centre - goal))
+        assert clear_of >= keep_clear + radius
         assert np.all(np.abs(centre) <= FIELD_HALF)
         reach = centre + np.linspace(0.0, REACTION_S, 21)[:, None] * velocity
         assert np.min(np.linalg.norm(reach - start, axis=1)) >= keep_clear + radius - 1e-9
