@@ -1199,12 +1199,9 @@ class Interceptor:
         """The side the robot meets the ball from (`Avoidance`'s approach)."""
         if self.planned and self._direction is not None:
             return -self._direction if self._behind else self._direction
-        speed = float(np.hypot(*ball.v))
-        if speed >= self.params.rest_speed_m_s:
-            return ball.v / speed
-        r = robot.p - ball.p
-        gap = float(np.hypot(*r))
-        return r / gap if gap > 0.0 else np.array([1.0, 0.0])
+        prm = self.params
+        return interception_point(ball.p, ball.v, ball.a, prm.d_i_m, robot.p,
+                                  prm.rest_speed_m_s).direction
 
     def _plan(self, robot: RobotState, ball: BallState, d: Vector, T: float,
               previous: str | None = None) -> ApproachPlan:
