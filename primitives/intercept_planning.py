@@ -174,6 +174,8 @@ def box_load(c1: Array, c2: Array, x1: ArrayLike, x2: ArrayLike) -> Array:
 
 
 Targets = Callable[[Array], tuple[Array, Array]]
+Allowed = Callable[[Array], NDArray[np.bool_]]
+"""T (K, M) -> whether target k may be met at T[k, m] (K, M): e.g. inside the field's walls."""
 """T (K, M) -> (X (K, M, 2), v_target (K, M, 2)): displacement and velocity in the plan axes."""
 
 
@@ -198,7 +200,8 @@ class Rendezvous:
 
 
 def _evaluate(targets: Targets, T: Array, v0: Array, c1: Array, c2: Array, cap_a: float,
-              cap_v: float) -> tuple[NDArray[np.bool_], BangBang, Array, Array]:
+              cap_v: float, allowed: Allowed | None
+              ) -> tuple[NDArray[np.bool_], BangBang, Array, Array]:
     """Feasibility of meeting each target at each T (K, M) and the profiles (K, M, 2)."""
     X, v1 = targets(T)
     Tb = T[..., None]
@@ -212,28 +215,31 @@ def _evaluate(targets: Targets, T: Array, v0: Array, c1: Array, c2: Array, cap_a
     bb = bang_bang_1d(X, v0, v1, Tb, speed_bound)
     load_a = box_load(c1, c2, bb.A[..., 0], bb.A[..., 1])
     ok = np.all(bb.feasible, axis=-1) & (load_a <= cap_a)
+    if allowed is not None:
+        ok &= allowed(T)
     return ok, bb, X, v1
 
 
 def earliest_rendezvous(targets: Targets, n_targets: int, v0: ArrayLike, c1: Array, c2: Array,
-                        cap_a: float, cap_v: float, grid: Array = DEFAULT_TIME_GRID
-                        ) -> Rendezvous:
+                        cap_a: float, cap_v: float, grid: Array = DEFAULT_TIME_GRID,
+                        allowed: Allowed | None = None) -> Rendezvous:
     """The first T of `grid` (then refined) at which each target can be met (module docstring).
 
     v0: the robot velocity in the plan axes (m/s); c1, c2: `axis_wheel_coefficients`; cap_a,
-    cap_v: the rim acceleration (m/s²) and speed (m/s) the box may use.
+    cap_v: the rim acceleration (m/s²) and speed (m/s) the box may use; `allowed`, if given,
+    rules meetings out (a target beyond the field's walls).
     """
     v = np.asarray(v0, dtype=np.float64)
     K = n_targets
     Tg = np.broadcast_to(grid, (K, grid.size))
-    ok, _, _, _ = _evaluate(targets, Tg, v, c1, c2, cap_a, cap_v)
+    ok, _, _, _ = _evaluate(targets, Tg, v, c1, c2, cap_a, cap_v, allowed)
     found = ok.any(axis=1)
     j = np.argmax(ok, axis=1)
     hi = np.where(found, grid[j], grid[-1])
     lo = np.where(found & (j > 0), grid[np.maximum(j - 1, 0)], 0.0)
     frac = np.arange(1, _REFINE + 1) / _REFINE
     Tf = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-    okf, bbf, Xf, v1f = _evaluate(targets, Tf, v, c1, c2, cap_a, cap_v)
+    okf, bbf, Xf, v1f = _evaluate(targets, Tf, v, c1, c2, cap_a, cap_v, allowed)
     jf = np.argmax(okf, axis=1)  # the last column (hi) is feasible where found
     rows = np.arange(K)
     return Rendezvous(
@@ -426,6 +432,8 @@ class PlanningParams:
 
 BallPath = Callable[[Array], tuple[Array, Array]]
 """τ (any shape) -> (p_b(τ), ṗ_b(τ)) (shape + (2,)), m and m/s, world: the ball's prediction."""
+BallHeading = Callable[[Array], Array]
+"""τ (any shape) -> the direction of the ball's roll then (shape + (2,), unit, world)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -479,7 +487,8 @@ def _side_tail(limits: WheelLimits, d: Array, cap_a: float, cap_v: float, r_f: f
 
 def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: BallPath,
                   d: ArrayLike, limits: WheelLimits, cap_a: float, cap_v: float, r_f: float,
-                  v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None
+                  v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None,
+                  bounds: ArrayLike | None = None, ball_heading: BallHeading | None = None
                   ) -> ApproachPlan:
     """The time-optimal approach to the ball's path ahead of it, and its first step (m/s²).
 
@@ -496,7 +505,11 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
     none is safe, the one coming least close. The command is the constant acceleration that puts
     the robot where its profile is after one step. θ may list several orientations (the present
     one and the one the robot turns to): the box then fits the wheels at each, so that the
-    deceleration planned for is still there once the robot has turned.
+    deceleration planned for is still there once the robot has turned. `ball_heading` (τ -> the
+    direction of the ball's roll then, unit, world), if given, turns the targets with the
+    path where it bounces (off a wall). `bounds` (half sizes, m, of a box centred
+    on the world origin: the field's walls less the robot's radius) rules out targets outside
+    it, and a plan that leaves it is unsafe by as much as it does.
     """
     p, v = np.asarray(p_r, dtype=np.float64), np.asarray(v_r, dtype=np.float64)
     du = np.asarray(d, dtype=np.float64)
@@ -512,14 +525,41 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
     c1, c2 = axis_wheel_coefficients(limits, theta, du, n)
     v0 = np.array([v @ du, v @ n])
 
+    h0 = ball_heading(np.zeros(1))[0] if ball_heading is not None else None
+
+    def turn(T: Array) -> tuple[Array, Array]:
+        """cos, sin of the ball's change of direction between now and T (0 if unknown)."""
+        if h0 is None or not np.any(h0):
+            return np.ones(T.shape), np.zeros(T.shape)
+        assert ball_heading is not None
+        h = ball_heading(T)
+        return h @ h0, h @ _perp(h0)
+
+    def turned(x: Array, T: Array) -> Array:
+        """Offsets x (K, 2) in plan axes turned with the ball's path at each T (K, M)."""
+        cos, sin = turn(T)
+        xs = x[:, None, :]
+        return np.stack([cos * xs[..., 0] - sin * xs[..., 1],
+                         sin * xs[..., 0] + cos * xs[..., 1]], axis=-1)
+
     def targets(T: Array) -> tuple[Array, Array]:
         pb, vb = ball_path(T)
         rel = pb - p
-        X = np.stack([rel @ du, rel @ n], axis=-1) + off[:, None, :]
-        V = np.stack([vb @ du, vb @ n], axis=-1) + vel[:, None, :]
+        X = np.stack([rel @ du, rel @ n], axis=-1) + turned(off, T)
+        V = np.stack([vb @ du, vb @ n], axis=-1) + turned(vel, T)
         return X, V
 
-    rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v)
+    box = None if bounds is None else np.asarray(bounds, dtype=np.float64)
+
+    def inside(T: Array) -> NDArray[np.bool_]:
+        assert box is not None
+        pb, _ = ball_path(T)
+        o = turned(off, T)
+        where = pb + o[..., :1] * du + o[..., 1:] * n
+        return np.all(np.abs(where) <= box, axis=-1)
+
+    rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v,
+                             allowed=inside if box is not None else None)
     t_meet = np.where(rv.found, rv.t, 0.0)
 
     # The robot's planned path against the ball's predicted one.
@@ -529,12 +569,16 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
                           rv.capped[:, k:k + 1], t_meet[:, None], rv.v_target[:, k:k + 1], tau)
          for k in range(2)]
     pb, _ = ball_path(tau)
-    rel_u = (p @ du) + x[0] - pb @ du
-    rel_w = (p @ n) + x[1] - pb @ n
+    cos, sin = turn(tau)  # relative to the ball's path where it is then
+    du_rel, dw_rel = (p @ du) + x[0] - pb @ du, (p @ n) + x[1] - pb @ n
+    rel_u, rel_w = cos * du_rel + sin * dw_rel, cos * dw_rel - sin * du_rel
     on_path = (rel_u >= r_f) & (np.abs(rel_w) <= prm.line_tol_m)
     gap = np.where(on_path, np.inf, np.hypot(rel_u, rel_w))
     least = np.min(gap, axis=1)
     depth = np.maximum(prm.clearance_m - least, 0.0)
+    if box is not None:  # out of the field by this much somewhere along the plan
+        where = p + (x[0][..., None] * du + x[1][..., None] * n)
+        depth += np.max(np.maximum(np.abs(where) - box, 0.0).max(axis=-1), axis=1)
 
     tail = np.empty(K)
     tail[:L] = tail_l

@@ -85,14 +85,14 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mermaid_lite.config import BallConfig, RobotConfig
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from primitives.intercept_planning import (
     ApproachPlan,
     PlanningParams,
@@ -121,6 +121,8 @@ _BOUND_REFINE = 48
 _PATH_GRID_S = 0.01  # grid of `min_intercept_time` along a given ball path (s)
 # Part of the angular budget the shaped bearing may use: the rest corrects tracking errors.
 _SHAPER_SHARE = 0.8
+# Of C_rr g, the most the hold brakes at while it pushes the ball (harder, the ball rolls off).
+_PUSHING_SHARE = 0.8
 
 
 def _vec(x: ArrayLike) -> Vector:
@@ -133,21 +135,64 @@ def _vec(x: ArrayLike) -> Vector:
 
 
 @dataclass(frozen=True)
+class Walls:
+    """A rectangular barrier centred on the world origin (not in the thesis): the half sizes (m)
+    of its inner faces."""
+
+    half_x_m: float
+    half_y_m: float
+
+    def __post_init__(self) -> None:
+        if not (self.half_x_m > 0.0 and self.half_y_m > 0.0):
+            raise ValueError(f"wall half sizes must be > 0 m, got {self.half_x_m!r}, "
+                             f"{self.half_y_m!r}")
+
+    @classmethod
+    def from_config(cls, field: FieldConfig) -> Walls | None:
+        """The field's walls at the outer edge of the run-off area, or None without walls."""
+        if not field.walls:
+            return None
+        return cls(field.length_m / 2.0 + field.margin_m, field.width_m / 2.0 + field.margin_m)
+
+    def box(self, radius_m: float) -> Vector:
+        """Half sizes (m) of the box a disc of radius_m keeps its centre in."""
+        return np.array([self.half_x_m - radius_m, self.half_y_m - radius_m])
+
+
+Disc = tuple[Vector, float]
+"""A static round obstacle: centre (m, world) and radius (m)."""
+
+
+@dataclass(frozen=True)
 class BallModel:
-    """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g."""
+    """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g. Not
+    in the thesis: the field's walls (None: an open plane) and the ball's radius (m), and what a
+    bounce off a wall or an obstacle keeps of the ball's velocity across (restitution) and
+    along (tangential) the surface. Measured in the world of `world.model` (a rolling ball,
+    0.4-3 m/s, head-on to 60°, walls and obstacles alike): 0.09-0.47 across, rising with the
+    speed, and 0.83-0.92 along."""
 
     c_rr: float = 0.015
     g_m_s2: float = G_M_S2
+    walls: Walls | None = None
+    radius_m: float = 0.11
+    restitution: float = 0.2
+    tangential: float = 0.9
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.c_rr) and self.c_rr >= 0.0):
             raise ValueError(f"c_rr must be finite and >= 0, got {self.c_rr!r}")
         if not (math.isfinite(self.g_m_s2) and self.g_m_s2 > 0.0):
             raise ValueError(f"g must be finite and > 0 m/s^2, got {self.g_m_s2!r}")
+        for name in ("restitution", "tangential"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
 
     @classmethod
-    def from_config(cls, ball: BallConfig) -> BallModel:
-        return cls(c_rr=ball.rolling_resistance)
+    def from_config(cls, ball: BallConfig, field: FieldConfig | None = None) -> BallModel:
+        """C_rr and the radius from the ball; the walls from `field` if given."""
+        return cls(c_rr=ball.rolling_resistance, radius_m=ball.radius_m,
+                   walls=Walls.from_config(field) if field is not None else None)
 
     @property
     def deceleration_m_s2(self) -> float:
@@ -173,28 +218,122 @@ def ball_time_to_stop(v_b: ArrayLike, model: BallModel) -> float:
     return speed / c if c > 0.0 else math.inf
 
 
-def predict_ball(
-    p_b: ArrayLike, v_b: ArrayLike, tau: ArrayLike, model: BallModel
-) -> tuple[Vector, Vector]:
-    """(p_b(τ), ṗ_b(τ)) (m, m/s, world) after τ ≥ 0 s of (4.3) with f = 0.
-
-    The ball decelerates at C_rr g along -v̂_b on a straight line until it stops, then stays.
-    τ may be an array of shape (k,): the results then have shape (k, 2).
-    """
-    p, v = _vec(p_b), _vec(v_b)
-    t = np.asarray(tau, dtype=np.float64)
-    if np.any(t < 0.0):
-        raise ValueError("prediction horizon must be >= 0 s")
+def _rolled(p: Vector, v: Vector, t: np.ndarray, c: float) -> tuple[Vector, Vector]:
+    """(4.3) with f = 0 on an open plane: a straight line, decelerating at c until at rest."""
     speed = float(np.hypot(*v))
     if speed == 0.0:
         shape = t.shape + (2,)
         return np.broadcast_to(p, shape).copy(), np.zeros(shape)
     u = v / speed
-    c = model.deceleration_m_s2
-    t_eff = np.minimum(t, ball_time_to_stop(v, model))
+    t_eff = np.minimum(t, speed / c if c > 0.0 else math.inf)
     s = speed * t_eff - 0.5 * c * t_eff**2  # distance travelled
     w = speed - c * t_eff  # speed left
     return p + s[..., None] * u, w[..., None] * u
+
+
+def _path_time(s: float, speed: float, c: float) -> float:
+    """The time (s) the rolling ball takes to cover s m from `speed`."""
+    if c == 0.0:
+        return s / speed
+    return (speed - math.sqrt(max(speed * speed - 2.0 * c * s, 0.0))) / c
+
+
+def _next_bounce(p: Vector, v: Vector, model: BallModel, discs: Sequence[Disc]
+                 ) -> tuple[float, Vector] | None:
+    """(s, outward unit normal) of the rolling ball's next contact with a wall or a disc, or
+    None if it stops first; 0 s for a ball already touching one it moves into."""
+    speed = float(np.hypot(*v))
+    if speed == 0.0:
+        return None
+    c = model.deceleration_m_s2
+    reach = speed * speed / (2.0 * c) if c > 0.0 else math.inf  # distance to rest
+    u = v / speed
+    best: tuple[float, Vector] | None = None
+    if model.walls is not None:
+        box = model.walls.box(model.radius_m)
+        for axis in (0, 1):
+            if u[axis] != 0.0:
+                side = math.copysign(float(box[axis]), float(u[axis]))
+                s = max(0.0, (side - float(p[axis])) / float(u[axis]))
+                if s < reach and (best is None or s < best[0]):
+                    best = (s, -np.sign(u[axis]) * (np.arange(2) == axis))
+    for centre, radius in discs:
+        q, R = p - centre, radius + model.radius_m
+        b, gap2 = float(q @ u), float(q @ q) - R * R
+        if b >= 0.0 or b * b < gap2:  # moving away from it, or passing it by
+            continue
+        s = max(0.0, -b - math.sqrt(max(b * b - gap2, 0.0)))
+        if s < reach and (best is None or s < best[0]):
+            hit = q + s * u
+            best = (s, hit / float(np.hypot(*hit)))
+    if best is None:
+        return None
+    return _path_time(best[0], speed, c), best[1]
+
+
+_MAX_BOUNCES = 4  # bounces the prediction follows (a corner takes two)
+
+
+def _rolls(p: Vector, v: Vector, model: BallModel, discs: Sequence[Disc]
+           ) -> list[tuple[float, Vector, Vector]]:
+    """(start s, p, v) of each straight roll of the ball: one on an open plane, one more after
+    each bounce off a wall or a disc."""
+    rolls = [(0.0, p, v)]
+    c, start = model.deceleration_m_s2, 0.0
+    for _ in range(_MAX_BOUNCES):
+        hit = _next_bounce(p, v, model, discs)
+        if hit is None:
+            break
+        dt, normal = hit
+        p, v = (x[0] for x in _rolled(p, v, np.array([dt]), c))
+        across = float(v @ normal) * normal
+        v = model.tangential * (v - across) - model.restitution * across
+        start += dt
+        rolls.append((start, p, v))
+    return rolls
+
+
+def _check_horizon(tau: ArrayLike) -> np.ndarray:
+    t = np.asarray(tau, dtype=np.float64)
+    if np.any(t < 0.0):
+        raise ValueError("prediction horizon must be >= 0 s")
+    return t
+
+
+def predict_ball(
+    p_b: ArrayLike, v_b: ArrayLike, tau: ArrayLike, model: BallModel, discs: Sequence[Disc] = ()
+) -> tuple[Vector, Vector]:
+    """(p_b(τ), ṗ_b(τ)) (m, m/s, world) after τ ≥ 0 s of (4.3) with f = 0.
+
+    The ball decelerates at C_rr g along -v̂_b on a straight line until it stops, then stays.
+    Not in the thesis: it bounces off `model.walls` and the static `discs`, keeping
+    `restitution` of its speed across the surface and `tangential` of it along. τ may be an
+    array of shape (k,): the results then have shape (k, 2).
+    """
+    t = _check_horizon(tau)
+    c = model.deceleration_m_s2
+    rolls = _rolls(_vec(p_b), _vec(v_b), model, discs)
+    pos, vel = _rolled(rolls[0][1], rolls[0][2], t, c)
+    for start, p, v in rolls[1:]:
+        later = t > start
+        if np.any(later):
+            pos[later], vel[later] = _rolled(p, v, t[later] - start, c)
+    return pos, vel
+
+
+def ball_heading(p_b: ArrayLike, v_b: ArrayLike, tau: ArrayLike, model: BallModel,
+                 discs: Sequence[Disc] = ()) -> Vector:
+    """The direction (unit, world) of the ball's roll in progress after τ s, or of its last
+    roll once at rest ((0, 0) for a ball at rest now): v̂_b on an open plane; it changes at
+    each bounce (`predict_ball`)."""
+    t = _check_horizon(tau)
+    rolls = _rolls(_vec(p_b), _vec(v_b), model, discs)
+    out = np.zeros(t.shape + (2,))
+    for start, _, v in rolls:
+        speed = float(np.hypot(*v))
+        if speed > 0.0:
+            out[t >= start] = v / speed
+    return out
 
 
 # ------------------------------------------------------------------------------------------
@@ -240,6 +379,7 @@ class InterceptionParams:
 
     holding_distance_m: R_f, robot centre to ball centre in possession (4.2.2, condition 1).
     d_i_m: ball centre to I (4.4); ERRATA 8: > R_f.
+    robot_radius_m: the chassis' (mode "planned" keeps its targets inside the walls by it).
     navigation_constant: N of (4.11), > 2.
     lambda_desired_rad_s, lambda_max_rad_s: the tracking pole λ1 = λ2 = λ wanted and its upper
       bound (None: 1/(10 T), section 3.2); the search of 4.2.6 moves λ within (0, λ_max].
@@ -262,6 +402,7 @@ class InterceptionParams:
 
     holding_distance_m: float = 0.30
     d_i_m: float = 0.35
+    robot_radius_m: float = 0.25
     navigation_constant: float = 3.0
     lambda_desired_rad_s: float = 1.5
     lambda_max_rad_s: float | None = None
@@ -289,7 +430,7 @@ class InterceptionParams:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
                     "bearing_rate_limit_rad_s", "bearing_gain_rad_s", "turn_coupling_m_s2",
                     "contact_speed_m_s", "position_tol_m", "velocity_tol_m_s", "accel_tol_m_s2",
-                    "heading_tol_rad", "rest_speed_m_s", "stop_speed_m_s")
+                    "heading_tol_rad", "rest_speed_m_s", "stop_speed_m_s", "robot_radius_m")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -312,12 +453,15 @@ class InterceptionParams:
             raise ValueError(f"angular_share must be in [0, 1), got {self.angular_share!r}")
 
     @classmethod
-    def from_config(cls, robot: RobotConfig, ball_config: BallConfig, **overrides: object
+    def from_config(cls, robot: RobotConfig, ball_config: BallConfig,
+                    field: FieldConfig | None = None, **overrides: object
                     ) -> InterceptionParams:
-        """R_f from the robot, d_i = R_f + 0.05 m, C_rr from the ball; keywords override."""
+        """R_f and the radius from the robot, d_i = R_f + 0.05 m, the ball model from the ball
+        and the field's walls (none without `field`); keywords override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
-                                     "ball": BallModel.from_config(ball_config)}
+                                     "robot_radius_m": robot.body_radius_m,
+                                     "ball": BallModel.from_config(ball_config, field)}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 
@@ -952,14 +1096,18 @@ class Interceptor:
         self._bearing_filtered: float | None = None  # mode "planned": λ(t), low-pass (rad)
         self._target: str | None = None  # mode "planned": the target planned for last
         self._behind = False  # mode "planned": approaching a rolling ball from behind it
+        self._discs: tuple[Disc, ...] = ()  # the static obstacles of this tick
 
     @property
     def mode(self) -> InterceptionMode:
         return self._mode
 
-    def step(self, robot: RobotState, ball: BallState, T: float) -> InterceptionCommand:
-        """One tick: the command for the coming period T (s) and the mode in charge."""
+    def step(self, robot: RobotState, ball: BallState, T: float, discs: Sequence[Disc] = ()
+             ) -> InterceptionCommand:
+        """One tick: the command for the coming period T (s) and the mode in charge; `discs`,
+        the static obstacles, which mode "planned" predicts the ball's bounces off."""
         check_period(T)
+        self._discs = tuple(discs)
         if self.planned:
             return self._planned_step(robot, ball, T)
         prm, lim = self.params, self.limits
@@ -1177,7 +1325,7 @@ class Interceptor:
             if self._t - T - self._hold_since < pl.hold_gentle_s:
                 K = min(K, c + pl.hold_extra_decel_m_s2)
             if robot.v @ r < 0.0:  # moving towards the ball: pushing it
-                K = min(K, 0.8 * c)
+                K = min(K, _PUSHING_SHARE * c)
             a = braking_acceleration(robot, alpha, K, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if mode is M.CLOSING:
@@ -1214,14 +1362,20 @@ class Interceptor:
                  - float(np.max(np.abs(lim.J[:, 2]))) * abs(robot.omega))
 
         def ball_path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return predict_ball(ball.p, ball.v, tau, prm.ball)
+            return predict_ball(ball.p, ball.v, tau, prm.ball, self._discs)
+
+        def heading(tau: np.ndarray) -> np.ndarray:
+            return ball_heading(ball.p, ball.v, tau, prm.ball, self._discs)
 
         # The box must fit the wheels at the present heading and at ∠(-d), which the robot
         # turns to on the way: the deceleration planned for is then still there at the end.
         headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
+        walls = prm.ball.walls
         return plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), prm.holding_distance_m, prm.contact_speed_m_s,
-                             T, pl, previous)
+                             T, pl, previous,
+                             bounds=walls.box(prm.robot_radius_m) if walls is not None else None,
+                             ball_heading=heading)
 
     def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
                      ) -> ApproachPlan:

@@ -25,7 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from actuators.saturation import saturate
-from mermaid_lite.config import BallConfig, RobotConfig, TimingConfig
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig, TimingConfig
 from primitives.avoidance import AvoidanceParams, avoid_acceleration, with_ball_as_obstacle
 from primitives.intercept_planning import (
     PlanningParams,
@@ -36,6 +36,7 @@ from primitives.intercept_planning import (
     closing_speed,
     closing_time,
     earliest_rendezvous,
+    plan_approach,
     profile_position,
 )
 from primitives.interception import (
@@ -59,6 +60,8 @@ from primitives.interception import (
     min_intercept_time,
     overshoot_depth,
     overshoot_free_lambda_min,
+    Walls,
+    ball_heading,
     predict_ball,
     shape_bearing,
     track_interception_point,
@@ -210,6 +213,113 @@ def test_ball_decelerates_at_crr_g_along_its_path_and_stops() -> None:
     p_rest, v_rest = predict_ball(p0, [0.0, 0.0], 5.0, model)
     np.testing.assert_array_equal(p_rest, p0)
     np.testing.assert_array_equal(v_rest, [0.0, 0.0])
+
+
+WALLS = Walls(10.0, 7.0)  # the default field's: 18 m x 12 m and 1 m of run-off
+
+
+def test_walls_come_from_the_field_at_the_run_off_edge() -> None:
+    assert Walls.from_config(FieldConfig()) == WALLS
+    assert Walls.from_config(FieldConfig(walls=False)) is None
+    model = BallModel.from_config(BallConfig(), FieldConfig())
+    assert model.walls == WALLS and model.radius_m == BallConfig().radius_m
+    assert BallModel.from_config(BallConfig()).walls is None
+    with pytest.raises(ValueError, match="restitution"):
+        BallModel(restitution=1.5)
+
+
+def test_ball_bounces_off_a_wall_keeping_restitution_across_and_tangential_along() -> None:
+    c = 0.015 * 9.81
+    walled, open_plane = BallModel(c_rr=0.015, walls=WALLS), BallModel(c_rr=0.015)
+    p0, v0 = np.array([8.0, 0.0]), np.array([2.0, 1.0])
+    speed = float(np.hypot(*v0))
+    s_hit = (WALLS.half_x_m - walled.radius_m - p0[0]) * speed / v0[0]  # along the path
+    t_hit = (speed - math.sqrt(speed**2 - 2.0 * c * s_hit)) / c
+    tau = np.linspace(0.0, 12.0, 1201)
+    p, v = predict_ball(p0, v0, tau, walled)
+    p_open, v_open = predict_ball(p0, v0, tau, open_plane)
+    before = tau < t_hit
+    np.testing.assert_allclose(p[before], p_open[before])
+    assert np.all(np.abs(p) <= WALLS.box(walled.radius_m) + 1e-9)
+    _, v_in = predict_ball(p0, v0, t_hit, open_plane)
+    p_out, v_out = predict_ball(p0, v0, t_hit + 1e-9, walled)
+    np.testing.assert_allclose(v_out, [-walled.restitution * v_in[0],
+                                       walled.tangential * v_in[1]], atol=1e-6)
+    assert p_out[0] == pytest.approx(WALLS.half_x_m - walled.radius_m)
+    np.testing.assert_allclose(v[-1], [0.0, 0.0], atol=1e-12)  # then it rolls to rest
+    # Into a corner: off both walls, never out of the box.
+    p, v = predict_ball([9.5, 6.5], [1.0, 1.2], tau, walled)
+    assert np.all(np.abs(p) <= WALLS.box(walled.radius_m) + 1e-9)
+    moving = np.hypot(*v.T) > 0.05
+    assert np.all(v[moving][-1] < 0.0)  # coming back out in both axes
+
+
+def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
+    model = BallModel(c_rr=0.015)
+    centre, radius = np.array([1.5, 0.1]), 0.25
+    R = radius + model.radius_m
+    tau = np.linspace(0.0, 10.0, 2001)
+    p, v = predict_ball([0.0, 0.0], [1.0, 0.0], tau, model, [(centre, radius)])
+    gaps = np.hypot(*(p - centre).T)
+    assert np.all(gaps >= R - 1e-9)
+    c = model.deceleration_m_s2
+    s_hit = 1.5 - math.sqrt(R**2 - 0.1**2)  # along x, to the first touch
+    t_hit = (1.0 - math.sqrt(1.0 - 2.0 * c * s_hit)) / c
+    p_in, v_in = predict_ball([0.0, 0.0], [1.0, 0.0], t_hit, model)
+    normal = (p_in - centre) / R
+    _, v_out = predict_ball([0.0, 0.0], [1.0, 0.0], t_hit + 1e-9, model, [(centre, radius)])
+    across = (v_in @ normal) * normal
+    np.testing.assert_allclose(v_out, model.tangential * (v_in - across)
+                               - model.restitution * across, atol=1e-6)
+    h = ball_heading([0.0, 0.0], [1.0, 0.0], [0.0, tau[-1]], model, [(centre, radius)])
+    np.testing.assert_allclose(h[1], v_out / np.hypot(*v_out), atol=1e-6)
+    missed, _ = predict_ball([0.0, 0.0], [1.0, 0.0], tau, model, [(centre + [0, 0.4], radius)])
+    np.testing.assert_allclose(missed, predict_ball([0.0, 0.0], [1.0, 0.0], tau, model)[0])
+
+
+def _wall_plan(p_b: list[float], v_b: list[float], model: BallModel, walls: bool):
+    """plan_approach from (0, -4) at rest, facing the wall, for a ball heading south; with
+    `walls`, the field's bounds and the ball's heading along its bouncing path."""
+    pl = PlanningParams()
+    cap_a = LIM.r_m * LIM.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
+    cap_v = LIM.r_m * LIM.omega_max_rad_s * pl.speed_margin
+
+    def path(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return predict_ball(p_b, v_b, tau, model)
+
+    def heading(tau: np.ndarray) -> np.ndarray:
+        return ball_heading(p_b, v_b, tau, model)
+
+    plan = plan_approach([0.0, -4.0], [0.0, 0.0], np.array([-math.pi / 2, math.pi / 2]), path,
+                         np.array([0.0, -1.0]), LIM, cap_a, cap_v, R_F, 0.2, T, pl,
+                         bounds=WALLS.box(ROBOT.body_radius_m) if walls else None,
+                         ball_heading=heading if walls else None)
+    return plan, path(np.array([plan.t_meet]))[0][0]
+
+
+def test_planned_approach_meets_a_ball_after_its_wall_bounce_not_beyond_the_wall() -> None:
+    """A ball rolling at 2 m/s at the wall 0.9 m away, the robot 2 m behind it: every meeting
+    ahead of it before the bounce is beyond the robot's reach, the one after it (the targets
+    turned with the ball's path) comes within 2 s; on an open plane the plan goes round the
+    ball and meets it 13 m down the field, through the wall."""
+    t_bounce = (WALLS.half_y_m - 0.11 - 6.0) / 2.0  # about; C_rr g t is 1 % of the speed
+    walled, ball_at = _wall_plan([0.0, -6.0], [0.0, -2.0], BallModel(walls=WALLS), True)
+    assert walled.found and walled.target.startswith("path")
+    assert t_bounce < walled.t_meet < 2.0
+    assert abs(ball_at[1]) <= WALLS.half_y_m - 0.11
+    beyond, ball_there = _wall_plan([0.0, -6.0], [0.0, -2.0], BallModel(), False)
+    assert beyond.t_total > walled.t_total + 2.0 and ball_there[1] < -WALLS.half_y_m
+
+
+def test_a_ball_come_to_rest_at_the_wall_is_met_from_the_field_side() -> None:
+    """Slow into the wall, the ball stops against it: the targets ahead of its first roll are
+    beyond the wall, those of its last (the bounce back) are on the field."""
+    model = BallModel(walls=WALLS)
+    plan, ball_at = _wall_plan([1.0, -6.6], [0.0, -0.4], model, True)
+    assert plan.found and plan.target.startswith("path") and plan.t_meet < 2.5
+    assert ball_at[1] == pytest.approx(-(WALLS.half_y_m - 0.11), abs=0.02)
+    np.testing.assert_allclose(ball_heading([1.0, -6.6], [0.0, -0.4], [0.0, 3.0], model),
+                               [[0.0, -1.0], [0.0, 1.0]])
 
 
 def test_interception_point_is_d_i_ahead_or_on_the_robot_side_at_rest() -> None:
@@ -716,6 +826,9 @@ def test_rest_to_rest_along_an_axis_is_classic_bang_bang() -> None:
     assert a_max == pytest.approx(2.0 / math.sqrt(0.75))
     assert rv.found[0] and rv.t[0] == pytest.approx(2.0 * math.sqrt(1.5 / a_max), abs=2e-3)
     np.testing.assert_allclose(rv.first_acceleration()[0], [a_max, 0.0], rtol=2e-3, atol=1e-9)
+    late = earliest_rendezvous(targets, 1, np.zeros(2), c1, c2, cap, 10.0,
+                               allowed=lambda T_: T_ >= 2.5)  # e.g. beyond a wall before that
+    assert late.found[0] and late.t[0] == pytest.approx(2.5, abs=0.03)
 
 
 @pytest.mark.parametrize("theta", [0.0, 0.3, 1.1])

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mermaid_lite.config import BallConfig, RobotConfig
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import (AvoidanceSpec, Goal, InterceptParams, StabilizeParams,
@@ -258,7 +258,9 @@ class InterceptBall(PrimitiveAction):
     gets round to the front of it. The thesis' modes run as in its experiment 7.4, without:
     with the ball avoided (centre kept d_i from it, the thesis' margin d_i - R_f) the Table 4
     run took longer with tracking only (7.6 s against 6.2 s) and IPNG no longer gained
-    possession (it brushes the disc round the ball and pushes the ball on contact).
+    possession (it brushes the disc round the ball and pushes the ball on contact). Mode
+    "planned" also predicts the ball's bounces off the field's walls and the static obstacles
+    perceived (not in the thesis).
 
     When perception loses the ball (out of the camera's range) the last estimate is carried on
     with the ball model of 4.1 for `MEMORY_S`; with none at all the robot stops and waits.
@@ -267,9 +269,11 @@ class InterceptBall(PrimitiveAction):
 
     name = "intercept_ball"
     MEMORY_S = 3.0
+    STATIC_M_S = 0.25  # m/s: an obstacle perceived slower is static (the ball bounces off it)
 
-    def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig) -> None:
-        self.params = InterceptionParams.from_config(robot, ball)
+    def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
+                 field: FieldConfig | None = None) -> None:
+        self.params = InterceptionParams.from_config(robot, ball, field)
         # Mode "planned" plans facing the ball's approach, not the ball: its body with the
         # flippers is kept BALL_MARGIN_M off the ball.
         self.ball_avoidance = BallAvoidance(
@@ -303,9 +307,11 @@ class InterceptBall(PrimitiveAction):
         ball = self._ball(beliefs)
         if ball is None:
             return _stop(beliefs, "none", "no ball")
+        discs = [(np.array(o.position), o.radius) for o in beliefs.obstacles
+                 if float(np.hypot(*o.velocity)) < self.STATIC_M_S]
         command = self.interceptor.step(
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
-                       omega=float(beliefs.velocity[2])), ball, period_s)
+                       omega=float(beliefs.velocity[2])), ball, period_s, discs)
         p_i = command.diagnostics.p_i
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,

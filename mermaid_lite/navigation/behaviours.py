@@ -10,7 +10,7 @@ from __future__ import annotations
 import abc
 import numpy as np
 
-from mermaid_lite.config import BallConfig, RobotConfig
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import RosterEntry
 from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold,
                                              InterceptBall, PrimitiveAction, TrackObject)
@@ -36,12 +36,14 @@ class SingleAction(Behaviour):
         return self.action
 
 
-def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig) -> Behaviour:
+def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig,
+                  field: FieldConfig | None = None) -> Behaviour:
     """The behaviour that runs a roster entry's task (idle for robots without one), its
-    primitive action wrapped by obstacle avoidance unless the task turns it off."""
+    primitive action wrapped by obstacle avoidance unless the task turns it off; `field` gives
+    the interception its walls."""
     if entry is None:
         return SingleAction("idle", Hold())
-    action = task_action(entry, robot, ball)
+    action = task_action(entry, robot, ball, field)
     if action is None:
         return SingleAction("idle", Hold())
     if entry.avoidance.method != "none" and entry.task != "dribble":
@@ -50,14 +52,15 @@ def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfi
     return SingleAction(entry.task, action)
 
 
-def task_action(entry: RosterEntry, robot: RobotConfig, ball: BallConfig) -> PrimitiveAction | None:
+def task_action(entry: RosterEntry, robot: RobotConfig, ball: BallConfig,
+                field: FieldConfig | None = None) -> PrimitiveAction | None:
     """The primitive action that does a task, or None if the entry lacks what it needs."""
     if entry.task in ("stabilize", "avoid") and entry.goal is not None:
         return GoToPosture(entry.goal, entry.stabilize, robot)
     if entry.task == "track" and entry.target_start is not None:
         return TrackObject(np.asarray(entry.target_start, dtype=float), entry.track)
     if entry.task == "intercept":
-        return InterceptBall(entry.intercept, robot, ball)
+        return InterceptBall(entry.intercept, robot, ball, field)
     if entry.task == "dribble" and entry.goal is not None:
         return DribbleBall(np.asarray(entry.goal.xy, dtype=float), robot, ball, entry.avoidance)
     return None
