@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 
 from mermaid_lite.config import BallConfig, RobotConfig
-from mermaid_lite.messages import ObstacleEstimate, RosterEntry
-from mermaid_lite.navigation.actions import AvoidObstacles, GoToPosture, Hold, Status, TrackObject
+from mermaid_lite.messages import BallEstimate, ObstacleEstimate, RosterEntry
+from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold, Status,
+                                             TrackObject)
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
-from mermaid_lite.scenario import Goal, StabilizeParams, TrackParams
+from mermaid_lite.scenario import AvoidanceSpec, Goal, StabilizeParams, TrackParams
 from plant import drive
 from primitives.kinematics import discrete_position_step, wrap_angle
 
@@ -131,3 +132,23 @@ def test_the_discrete_tracking_law_is_the_one_pose_noise_breaks():
     continuous, _ = _tracking_error("continuous", 0.005)
     discrete, _ = _tracking_error("discrete", 0.005)
     assert continuous < 0.06 < 0.2 < discrete
+
+
+@pytest.mark.parametrize("speed, obstacle_x, dodges", [
+    (1.0, 1.2, True),   # its margin breaks 0.88 m ahead: within 1 s of travel
+    (0.2, 1.2, False),
+    (0.2, 0.72, False),  # 0.40 m ahead, but 2 s away at this pace
+    (1.0, 0.72, True),
+])
+def test_dribbling_dodges_a_static_obstacle_within_a_second_of_its_travel(speed, obstacle_x,
+                                                                          dodges):
+    """Pushing the ball along +x past a static obstacle whose disc, grown by the robot's body
+    and the margin, the robot's centre would enter (0.45 m off its line, 0.55 m grown)."""
+    action = DribbleBall(np.array([5.0, 0.0]), RobotConfig(), BallConfig(), AvoidanceSpec())
+    ball = BallEstimate(position=(0.30, 0.0), velocity=(speed, 0.0), acceleration=(0.0, 0.0),
+                        sigma=0.01, age_s=0.0)
+    beliefs = Beliefs(t=0.0, pose=np.zeros(3), velocity=np.array([speed, 0.0, 0.0]), ball=ball,
+                      obstacles=(ObstacleEstimate(position=(obstacle_x, 0.45),
+                                                  velocity=(0.0, 0.0), radius=0.2),))
+    action.initialise(beliefs)
+    assert (action.step(beliefs, 0.04).primitive == "dodging") == dodges

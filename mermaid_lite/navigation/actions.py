@@ -343,8 +343,9 @@ class DribbleBall(PrimitiveAction):
     """
 
     name = "dribble_ball"
-    GUARD_HORIZON_S = 1.0  # s: a moving obstacle this close in time makes the robot dodge it
-    GUARD_LOOKAHEAD_M = 0.6  # m: a static one this close along the robot's motion
+    GUARD_HORIZON_S = 0.5  # s: a moving obstacle this close in time makes the robot dodge it
+    GUARD_TRAVEL_S = 1.0  # s: a static one within the robot's travel in this time
+    GUARD_LOOKAHEAD_M = 0.1  # m: and at least this close along its motion (a slow robot)
 
     def __init__(self, goal: np.ndarray, robot: RobotConfig, ball: BallConfig,
                  avoidance: AvoidanceSpec) -> None:
@@ -410,8 +411,8 @@ class DribbleBall(PrimitiveAction):
     def _dodge(self, beliefs: Beliefs, a_robot: np.ndarray, T: float) -> tuple[np.ndarray, bool]:
         """The robot's own command through the torque form (5.20)-(5.21) for its own body and
         limits (not in the thesis): the dribbler's, unless the robot would break its margin
-        within GUARD_HORIZON_S of a moving obstacle or GUARD_LOOKAHEAD_M of a static one; the
-        turning part is kept. The 5.5 avoider steers the ball, and the robot follows it
+        within GUARD_HORIZON_S of a moving obstacle or its travel in GUARD_TRAVEL_S (at least
+        GUARD_LOOKAHEAD_M) of a static one; the turning part is kept. The 5.5 avoider steers the ball, and the robot follows it
         within the ball's admissible motion, far below its own: an obstacle crossing at up to
         2 m/s, or headed at the robot while it turns about the ball, cannot be got away from at
         that pace, and the robot, lagging its place behind the ball, can cut a corner."""
@@ -419,8 +420,11 @@ class DribbleBall(PrimitiveAction):
         v_world = beliefs.velocity[:2]
         v_robot = B(theta).T @ v_world
         a_world = world_acceleration(a_robot[:2], theta, omega, v_robot)
+        reach = max(self.GUARD_LOOKAHEAD_M,
+                    float(np.hypot(*v_world)) * self.GUARD_TRAVEL_S)
+        guard = dataclasses.replace(self._guard, lookahead_m=reach)
         result = avoidance.avoid_acceleration(beliefs.position, v_world, a_world,
-                                              self._obstacles, self._guard, T)
+                                              self._obstacles, guard, T)
         if not result.active:
             return a_robot, False
         linear = robot_acceleration(result.command_world, theta, omega, v_robot)
