@@ -351,6 +351,8 @@ class PlanningParams:
     chase_rest_s, chase_range_m: a rolling ball is caught up from behind only if it would come
       to rest by itself within chase_rest_s (pushed from behind, it cannot be stopped any
       sooner) and rolls away from a robot within chase_range_m of it.
+    obstacle_margin_m: the robot is met with the ball no closer than this to an obstacle (m,
+      between surfaces), and a ball at rest is approached from a side that leaves it.
     turn_coupling_m_s2: while planning, the heading may turn at ω ≤ this / |ṗ_r| (the ω|v| of
       linear acceleration turning costs, (3.15); `InterceptionParams.turn_coupling_m_s2` in
       the other modes).
@@ -382,6 +384,7 @@ class PlanningParams:
     side_switch_s: float = 0.3
     chase_rest_s: float = 4.0
     chase_range_m: float = 1.5
+    obstacle_margin_m: float = 0.1
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
@@ -425,7 +428,8 @@ class PlanningParams:
             raise ValueError("closing_fractions must be non-empty, each in [0, 1]")
         if math.hypot(self.side_ahead_m, self.side_offset_m) <= self.clearance_m:
             raise ValueError("the side targets must lie beyond clearance_m")
-        for name in ("switch_bonus_s", "side_switch_s", "chase_rest_s", "chase_range_m"):
+        for name in ("switch_bonus_s", "side_switch_s", "chase_rest_s", "chase_range_m",
+                     "obstacle_margin_m"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -451,6 +455,25 @@ class ApproachPlan:
     clearance_m: float
     found: bool
     candidates: tuple[tuple[str, float, float, float], ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class KeepOut:
+    """Where the robot's centre must not go: outside `box` (half sizes, m, centred on the world
+    origin: the field's walls less the robot's radius; None: anywhere) and inside `discs`
+    (centre, m, world, and radius, m: obstacles grown by the robot's radius and a margin)."""
+
+    box: Array | None = None
+    discs: tuple[tuple[Array, float], ...] = ()
+
+    def excess(self, where: Array) -> Array:
+        """How far (m) positions (..., 2) lie inside the forbidden region (0 where allowed)."""
+        out = np.zeros(where.shape[:-1])
+        if self.box is not None:
+            out = np.maximum(out, np.max(np.abs(where) - self.box, axis=-1))
+        for centre, radius in self.discs:
+            out = np.maximum(out, radius - np.hypot(*np.moveaxis(where - centre, -1, 0)))
+        return out
 
 
 def _perp(d: Array) -> Array:
@@ -488,7 +511,7 @@ def _side_tail(limits: WheelLimits, d: Array, cap_a: float, cap_v: float, r_f: f
 def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: BallPath,
                   d: ArrayLike, limits: WheelLimits, cap_a: float, cap_v: float, r_f: float,
                   v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None,
-                  bounds: ArrayLike | None = None, ball_heading: BallHeading | None = None
+                  keep_out: KeepOut | None = None, ball_heading: BallHeading | None = None
                   ) -> ApproachPlan:
     """The time-optimal approach to the ball's path ahead of it, and its first step (m/s²).
 
@@ -507,9 +530,8 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
     one and the one the robot turns to): the box then fits the wheels at each, so that the
     deceleration planned for is still there once the robot has turned. `ball_heading` (τ -> the
     direction of the ball's roll then, unit, world), if given, turns the targets with the
-    path where it bounces (off a wall). `bounds` (half sizes, m, of a box centred
-    on the world origin: the field's walls less the robot's radius) rules out targets outside
-    it, and a plan that leaves it is unsafe by as much as it does.
+    path where it bounces (off a wall). `keep_out` rules out targets in it (beyond the walls,
+    in an obstacle), and a plan that enters it is unsafe by as much as it does.
     """
     p, v = np.asarray(p_r, dtype=np.float64), np.asarray(v_r, dtype=np.float64)
     du = np.asarray(d, dtype=np.float64)
@@ -549,17 +571,14 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
         V = np.stack([vb @ du, vb @ n], axis=-1) + turned(vel, T)
         return X, V
 
-    box = None if bounds is None else np.asarray(bounds, dtype=np.float64)
-
-    def inside(T: Array) -> NDArray[np.bool_]:
-        assert box is not None
+    def allowed(T: Array) -> NDArray[np.bool_]:
+        assert keep_out is not None
         pb, _ = ball_path(T)
         o = turned(off, T)
-        where = pb + o[..., :1] * du + o[..., 1:] * n
-        return np.all(np.abs(where) <= box, axis=-1)
+        return keep_out.excess(pb + o[..., :1] * du + o[..., 1:] * n) <= 0.0
 
     rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v,
-                             allowed=inside if box is not None else None)
+                             allowed=allowed if keep_out is not None else None)
     t_meet = np.where(rv.found, rv.t, 0.0)
 
     # The robot's planned path against the ball's predicted one.
@@ -576,9 +595,8 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
     gap = np.where(on_path, np.inf, np.hypot(rel_u, rel_w))
     least = np.min(gap, axis=1)
     depth = np.maximum(prm.clearance_m - least, 0.0)
-    if box is not None:  # out of the field by this much somewhere along the plan
-        where = p + (x[0][..., None] * du + x[1][..., None] * n)
-        depth += np.max(np.maximum(np.abs(where) - box, 0.0).max(axis=-1), axis=1)
+    if keep_out is not None:  # this far into the forbidden region somewhere along the plan
+        depth += np.max(keep_out.excess(p + x[0][..., None] * du + x[1][..., None] * n), axis=1)
 
     tail = np.empty(K)
     tail[:L] = tail_l

@@ -95,6 +95,7 @@ from numpy.typing import ArrayLike
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from primitives.intercept_planning import (
     ApproachPlan,
+    KeepOut,
     PlanningParams,
     closing_acceleration,
     on_closing_curve,
@@ -121,6 +122,8 @@ _BOUND_REFINE = 48
 _PATH_GRID_S = 0.01  # grid of `min_intercept_time` along a given ball path (s)
 # Part of the angular budget the shaped bearing may use: the rest corrects tracking errors.
 _SHAPER_SHARE = 0.8
+# A ball at rest is met from the free side nearest the robot's, among 2 * this many (`_free_side`).
+_FREE_SIDE_STEPS = 12
 # Of C_rr g, the most the hold brakes at while it pushes the ball (harder, the ball rolls off).
 _PUSHING_SHARE = 0.8
 
@@ -1370,12 +1373,18 @@ class Interceptor:
         # The box must fit the wheels at the present heading and at ∠(-d), which the robot
         # turns to on the way: the deceleration planned for is then still there at the end.
         headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
-        walls = prm.ball.walls
         return plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), prm.holding_distance_m, prm.contact_speed_m_s,
-                             T, pl, previous,
-                             bounds=walls.box(prm.robot_radius_m) if walls is not None else None,
-                             ball_heading=heading)
+                             T, pl, previous, keep_out=self._keep_out(), ball_heading=heading)
+
+    def _keep_out(self) -> KeepOut:
+        """Beyond the walls and in this tick's obstacles, grown by the robot's radius and
+        PlanningParams.obstacle_margin_m: no place for the robot to meet the ball."""
+        prm = self.params
+        walls, grow = prm.ball.walls, prm.robot_radius_m + prm.planning.obstacle_margin_m
+        return KeepOut(walls.box(prm.robot_radius_m) if walls is not None else None,
+                       tuple((np.asarray(c, dtype=np.float64), r + grow)
+                             for c, r in self._discs))
 
     def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
                      ) -> ApproachPlan:
@@ -1406,9 +1415,10 @@ class Interceptor:
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then
         kept while it still rolls; a ball at rest (below the rest speed), or never seen that
-        fast, is approached from the robot's side, straight: d follows the robot while it plans
-        (so the robot is always on the ball's "path") and is kept from CLOSING on. The side the
-        ball came from may be blocked, and any side will do for a ball at rest."""
+        fast, is approached from the robot's side (the free side nearest it, `_free_side`),
+        straight: d follows the robot while it plans (so the robot is always on the ball's
+        "path") and is kept from CLOSING on. The side the ball came from may be blocked, and
+        any side will do for a ball at rest."""
         pl = self.params.planning
         speed = float(np.hypot(*ball.v))
         if self._direction_moving and speed < self.params.rest_speed_m_s:
@@ -1428,9 +1438,26 @@ class Interceptor:
                                               or self._mode is not InterceptionMode.PLANNED):
             d = self._direction
         else:
-            d = (robot.p - ball.p) / gap if gap > 0.0 else np.array([1.0, 0.0])
+            d = self._free_side(ball.p, (robot.p - ball.p) / gap if gap > 0.0
+                                else np.array([1.0, 0.0]))
             self._direction_moving = False
         self._direction = d
+        return d
+
+    def _free_side(self, p_b: Vector, d: Vector) -> Vector:
+        """The side nearest d (unit, from the ball) from which the robot can close on a ball at
+        rest: its poses on that side's path, from contact to the farthest target, clear of
+        `_keep_out` (a ball at rest against an obstacle or the wall); d if there is none."""
+        pl = self.params.planning
+        keep_out = self._keep_out()
+        u = np.array([self.params.holding_distance_m, *pl.line_targets_m])
+        base = math.atan2(d[1], d[0])
+        for k in range(_FREE_SIDE_STEPS + 1):
+            for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
+                phi = base + sign * k * math.pi / _FREE_SIDE_STEPS
+                e = np.array([math.cos(phi), math.sin(phi)])
+                if np.all(keep_out.excess(p_b + u[:, None] * e) <= 0.0):
+                    return e
         return d
 
     def _fit(self, robot: RobotState, a: Vector, alpha: float, T: float) -> Vector:

@@ -28,6 +28,7 @@ from actuators.saturation import saturate
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig, TimingConfig
 from primitives.avoidance import AvoidanceParams, avoid_acceleration, with_ball_as_obstacle
 from primitives.intercept_planning import (
+    KeepOut,
     PlanningParams,
     axis_wheel_coefficients,
     bang_bang_1d,
@@ -137,8 +138,9 @@ def _plant_step(p: np.ndarray, th: float, v: np.ndarray, om: float, a: np.ndarra
 
 def simulate(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray, ball_v: np.ndarray,
              c: float, t_max: float = 15.0, ghost: bool = False, substeps: int = 4,
-             stop_at: InterceptionMode = InterceptionMode.DONE) -> Run:
-    """Closed loop from robot0 = (x, y, θ, v_x, v_y, ω) (world) until `stop_at` or t_max."""
+             stop_at: InterceptionMode = InterceptionMode.DONE, discs=()) -> Run:
+    """Closed loop from robot0 = (x, y, θ, v_x, v_y, ω) (world) until `stop_at` or t_max;
+    `discs` are handed to the interceptor as static obstacles (nothing here collides)."""
     p = np.array(robot0[:2], dtype=float)
     th = float(robot0[2])
     v = B(th).T @ np.array(robot0[3:5], dtype=float)  # chassis velocity, robot frame
@@ -150,7 +152,7 @@ def simulate(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray, bal
         speed = math.hypot(*bv)
         ba = -c * bv / speed if speed > 0.0 and held is None else np.zeros(2)
         robot = RobotState(p=p, theta=th, v=B(th) @ v, omega=om)
-        cmd = ic.step(robot, BallState(p=bp, v=bv, a=ba), T)
+        cmd = ic.step(robot, BallState(p=bp, v=bv, a=ba), T, discs)
         run.steps.append((t, cmd, robot))
         if not run.modes or run.modes[-1][0] is not cmd.mode:
             run.modes.append((cmd.mode, t))
@@ -277,6 +279,29 @@ def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
     np.testing.assert_allclose(missed, predict_ball([0.0, 0.0], [1.0, 0.0], tau, model)[0])
 
 
+def test_keep_out_measures_how_far_a_place_is_beyond_the_walls_or_in_a_disc() -> None:
+    keep_out = KeepOut(np.array([9.75, 6.75]), ((np.array([1.0, 0.0]), 0.6),))
+    where = np.array([[0.0, 0.0], [9.8, 0.0], [1.2, 0.0], [0.0, -7.0]])
+    np.testing.assert_allclose(keep_out.excess(where), [0.0, 0.05, 0.4, 0.25], atol=1e-12)
+    assert KeepOut().excess(where).tolist() == [0.0] * 4
+
+
+def test_a_ball_at_rest_against_an_obstacle_is_met_from_a_free_side() -> None:
+    """The ball lies 0.14 m from an obstacle between it and the robot: the robot meets it
+    from a side where its body keeps the margin (the obstacle grown to 0.6 m), not through
+    it (nothing here stops the robot from driving through)."""
+    centre, radius = np.array([0.5, 0.0]), 0.25
+    params = PARAMS_PRODUCT
+    run = simulate(Interceptor(params, LIM, mode="planned"), (2.0, 0.3, math.pi, 0, 0, 0),
+                   np.zeros(2), np.zeros(2), params.ball.deceleration_m_s2, t_max=10.0,
+                   discs=[(centre, radius)])
+    assert run.contact is not None and run.t_done is not None
+    t_contact = run.contact[0]
+    robot = next(r for t, _, r in run.steps if t >= t_contact - 1e-9)
+    grown = radius + ROBOT.body_radius_m + params.planning.obstacle_margin_m
+    assert float(np.hypot(*(robot.p - centre))) >= grown - 0.05
+
+
 def _wall_plan(p_b: list[float], v_b: list[float], model: BallModel, walls: bool):
     """plan_approach from (0, -4) at rest, facing the wall, for a ball heading south; with
     `walls`, the field's bounds and the ball's heading along its bouncing path."""
@@ -292,7 +317,7 @@ def _wall_plan(p_b: list[float], v_b: list[float], model: BallModel, walls: bool
 
     plan = plan_approach([0.0, -4.0], [0.0, 0.0], np.array([-math.pi / 2, math.pi / 2]), path,
                          np.array([0.0, -1.0]), LIM, cap_a, cap_v, R_F, 0.2, T, pl,
-                         bounds=WALLS.box(ROBOT.body_radius_m) if walls else None,
+                         keep_out=KeepOut(WALLS.box(ROBOT.body_radius_m)) if walls else None,
                          ball_heading=heading if walls else None)
     return plan, path(np.array([plan.t_meet]))[0][0]
 
