@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from mermaid_lite.config import BallConfig, RobotConfig
+from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import BallEstimate, ObstacleEstimate, RosterEntry
-from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold, Status,
-                                             TrackObject)
+from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold,
+                                             InterceptBall, Status, TrackObject)
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
-from mermaid_lite.scenario import AvoidanceSpec, Goal, StabilizeParams, TrackParams
+from mermaid_lite.scenario import AvoidanceSpec, Goal, InterceptParams, StabilizeParams, TrackParams
 from plant import drive
 from primitives.kinematics import discrete_position_step, wrap_angle
 
@@ -152,3 +152,19 @@ def test_dribbling_dodges_a_static_obstacle_within_a_second_of_its_travel(speed,
                                                   velocity=(0.0, 0.0), radius=0.2),))
     action.initialise(beliefs)
     assert (action.step(beliefs, 0.04).primitive == "dodging") == dodges
+
+
+@pytest.mark.parametrize("camera_range_m, looks_on", [(5.0, True), (50.0, False)])
+def test_a_lost_ball_is_followed_while_it_would_be_out_of_sight(camera_range_m, looks_on):
+    """Seen once, rolling away at 2.5 m/s; 4 s later (past MEMORY_S) it is predicted about 9 m
+    away: beyond a 5 m camera the robot still goes for it, within a 50 m one it is lost."""
+    action = InterceptBall(InterceptParams(mode="planned"), RobotConfig(), BallConfig(),
+                           FieldConfig(), camera_range_m)
+    ball = BallEstimate(position=(1.0, 0.0), velocity=(2.5, 0.0), acceleration=(0.0, 0.0),
+                        sigma=0.01, age_s=0.0)
+    seen = Beliefs(t=0.0, pose=np.zeros(3), velocity=np.zeros(3), ball=ball)
+    action.initialise(seen)
+    action.step(seen, 0.04)
+    later = Beliefs(t=4.0, pose=np.zeros(3), velocity=np.zeros(3))
+    assert InterceptBall.MEMORY_S < later.t
+    assert (action.step(later, 0.04).primitive != "no ball") == looks_on

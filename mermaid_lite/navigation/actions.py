@@ -11,6 +11,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -262,8 +263,10 @@ class InterceptBall(PrimitiveAction):
     "planned" also predicts the ball's bounces off the field's walls and the static obstacles
     perceived (not in the thesis).
 
-    When perception loses the ball (out of the camera's range) the last estimate is carried on
-    with the ball model of 4.1 for `MEMORY_S`; with none at all the robot stops and waits.
+    When perception loses the ball the last estimate is carried on with the ball model (4.1,
+    with the field's walls) for `MEMORY_S`, and for as long as the ball it predicts lies beyond
+    the camera's range (the robot could not see it there, so it goes to look); with none at all
+    the robot stops and waits.
     Succeeds when the interceptor has braked to rest.
     """
 
@@ -272,8 +275,9 @@ class InterceptBall(PrimitiveAction):
     STATIC_M_S = 0.25  # m/s: an obstacle perceived slower is static (the ball bounces off it)
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
-                 field: FieldConfig | None = None) -> None:
+                 field: FieldConfig | None = None, camera_range_m: float = math.inf) -> None:
         self.params = InterceptionParams.from_config(robot, ball, field)
+        self.camera_range_m = camera_range_m
         # Mode "planned" plans facing the ball's approach, not the ball: its body with the
         # flippers is kept BALL_MARGIN_M off the ball.
         self.ball_avoidance = BallAvoidance(
@@ -297,10 +301,13 @@ class InterceptBall(PrimitiveAction):
                               a=np.array(ball.acceleration))
             self._last_seen = (beliefs.t, state)
             return state
-        if self._last_seen is None or beliefs.t - self._last_seen[0] > self.MEMORY_S:
+        if self._last_seen is None:
             return None
         seen_at, seen = self._last_seen
         p, v = predict_ball(seen.p, seen.v, beliefs.t - seen_at, self.params.ball)
+        out_of_sight = float(np.hypot(*(p - beliefs.position))) > self.camera_range_m
+        if beliefs.t - seen_at > self.MEMORY_S and not out_of_sight:
+            return None
         return BallState(p=p, v=v, a=ball_acceleration(v, self.params.ball))
 
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
@@ -412,10 +419,11 @@ class DribbleBall(PrimitiveAction):
         """The robot's own command through the torque form (5.20)-(5.21) for its own body and
         limits (not in the thesis): the dribbler's, unless the robot would break its margin
         within GUARD_HORIZON_S of a moving obstacle or its travel in GUARD_TRAVEL_S (at least
-        GUARD_LOOKAHEAD_M) of a static one; the turning part is kept. The 5.5 avoider steers the ball, and the robot follows it
-        within the ball's admissible motion, far below its own: an obstacle crossing at up to
-        2 m/s, or headed at the robot while it turns about the ball, cannot be got away from at
-        that pace, and the robot, lagging its place behind the ball, can cut a corner."""
+        GUARD_LOOKAHEAD_M) of a static one; the turning part is kept. The 5.5 avoider steers
+        the ball, and the robot follows it within the ball's admissible motion, far below its
+        own: an obstacle crossing at up to 2 m/s, or headed at the robot while it turns about
+        the ball, cannot be got away from at that pace, and the robot, lagging its place behind
+        the ball, can cut a corner."""
         theta, omega = beliefs.theta, float(beliefs.velocity[2])
         v_world = beliefs.velocity[:2]
         v_robot = B(theta).T @ v_world

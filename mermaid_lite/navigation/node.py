@@ -23,8 +23,9 @@ class NavigationNode(RobotNode):
         entry = next(
             (e for e in self.info.robots if e.team == self.team and e.id == self.robot_id), None
         )
-        self.runtime = Runtime(behaviour_for(entry, self.robot, self.info.ball, self.info.field),
-                               self.info.timing.navigation_period_s)
+        behaviour = behaviour_for(entry, self.robot, self.info.ball, self.info.field,
+                                  self.info.noise.camera.range_m)
+        self.runtime = Runtime(behaviour, self.info.timing.navigation_period_s)
         self._pose: Pose | None = None
         self._percept: Percept | None = None
         # Seeded, so that a jittered lockstep run stays deterministic.
