@@ -221,14 +221,16 @@ def ball_time_to_stop(v_b: ArrayLike, model: BallModel) -> float:
     return speed / c if c > 0.0 else math.inf
 
 
-def _rolled(p: Vector, v: Vector, t: np.ndarray, c: float) -> tuple[Vector, Vector]:
-    """(4.3) with f = 0 on an open plane: a straight line, decelerating at c until at rest."""
+def _rolled(p: Vector, v: Vector, t: np.ndarray, model: BallModel) -> tuple[Vector, Vector]:
+    """(4.3) with f = 0 on an open plane: a straight line, decelerating at C_rr g until at
+    rest."""
     speed = float(np.hypot(*v))
     if speed == 0.0:
         shape = t.shape + (2,)
         return np.broadcast_to(p, shape).copy(), np.zeros(shape)
     u = v / speed
-    t_eff = np.minimum(t, speed / c if c > 0.0 else math.inf)
+    c = model.deceleration_m_s2
+    t_eff = np.minimum(t, ball_time_to_stop(v, model))
     s = speed * t_eff - 0.5 * c * t_eff**2  # distance travelled
     w = speed - c * t_eff  # speed left
     return p + s[..., None] * u, w[..., None] * u
@@ -281,14 +283,13 @@ def _rolls(p: Vector, v: Vector, model: BallModel, discs: Sequence[Disc]
            ) -> list[tuple[float, Vector, Vector]]:
     """(start s, p, v) of each straight roll of the ball: one on an open plane, one more after
     each bounce off a wall or a disc."""
-    rolls = [(0.0, p, v)]
-    c, start = model.deceleration_m_s2, 0.0
+    rolls, start = [(0.0, p, v)], 0.0
     for _ in range(_MAX_BOUNCES):
         hit = _next_bounce(p, v, model, discs)
         if hit is None:
             break
         dt, normal = hit
-        p, v = (x[0] for x in _rolled(p, v, np.array([dt]), c))
+        p, v = (x[0] for x in _rolled(p, v, np.array([dt]), model))
         across = float(v @ normal) * normal
         v = model.tangential * (v - across) - model.restitution * across
         start += dt
@@ -314,13 +315,12 @@ def predict_ball(
     array of shape (k,): the results then have shape (k, 2).
     """
     t = _check_horizon(tau)
-    c = model.deceleration_m_s2
     rolls = _rolls(_vec(p_b), _vec(v_b), model, discs)
-    pos, vel = _rolled(rolls[0][1], rolls[0][2], t, c)
+    pos, vel = _rolled(rolls[0][1], rolls[0][2], t, model)
     for start, p, v in rolls[1:]:
         later = t > start
         if np.any(later):
-            pos[later], vel[later] = _rolled(p, v, t[later] - start, c)
+            pos[later], vel[later] = _rolled(p, v, t[later] - start, model)
     return pos, vel
 
 

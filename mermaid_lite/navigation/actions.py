@@ -272,12 +272,14 @@ class InterceptBall(PrimitiveAction):
 
     name = "intercept_ball"
     MEMORY_S = 3.0
-    STATIC_M_S = 0.25  # m/s: an obstacle perceived slower is static (the ball bounces off it)
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
                  field: FieldConfig | None = None, camera_range_m: float = math.inf) -> None:
         self.params = InterceptionParams.from_config(robot, ball, field)
         self.camera_range_m = camera_range_m
+        # Obstacles the ball may bounce off: those perceived slower than the tracker's noise on
+        # a static one (the dribbling avoider's threshold).
+        self._static_m_s = AvoidanceParams.for_dribbling(robot).static_speed_m_s
         # Mode "planned" plans facing the ball's approach, not the ball: its body with the
         # flippers is kept BALL_MARGIN_M off the ball.
         self.ball_avoidance = BallAvoidance(
@@ -315,7 +317,7 @@ class InterceptBall(PrimitiveAction):
         if ball is None:
             return _stop(beliefs, "none", "no ball")
         discs = [(np.array(o.position), o.radius) for o in beliefs.obstacles
-                 if float(np.hypot(*o.velocity)) < self.STATIC_M_S]
+                 if float(np.hypot(*o.velocity)) < self._static_m_s]
         command = self.interceptor.step(
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s, discs)
