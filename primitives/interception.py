@@ -79,6 +79,10 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
 - A slow ball rolling away from a robot close behind it (a ball the face knocked ahead, most
   often) is caught up from behind (d reversed) when that plan is sooner: going round it to
   meet it ahead took seconds and often knocked it again (`Interceptor._choose_side`).
+- The prediction bounces the ball off the field's walls and the static obstacles of the tick
+  (`predict_ball` with `BallModel.walls` and discs), the targets turn with it (`ball_heading`),
+  and no target may put the robot beyond the walls or in an obstacle (`KeepOut`); a ball at
+  rest is met from the free side nearest the robot's (`Interceptor._free_side`).
 """
 
 from __future__ import annotations
@@ -382,7 +386,8 @@ class InterceptionParams:
 
     holding_distance_m: R_f, robot centre to ball centre in possession (4.2.2, condition 1).
     d_i_m: ball centre to I (4.4); ERRATA 8: > R_f.
-    robot_radius_m: the chassis' (mode "planned" keeps its targets inside the walls by it).
+    robot_radius_m: the chassis' (mode "planned" keeps its targets that far inside the walls
+      and, with planning.obstacle_margin_m, off the obstacles).
     navigation_constant: N of (4.11), > 2.
     lambda_desired_rad_s, lambda_max_rad_s: the tracking pole λ1 = λ2 = λ wanted and its upper
       bound (None: 1/(10 T), section 3.2); the search of 4.2.6 moves λ within (0, λ_max].
