@@ -323,7 +323,16 @@ class PlanningParams:
       must be for the closing law to take over; three times these, for closing_exit_ticks
       ticks in a row (noise alone should not), or six times at once, hand back to planning.
     closing_speed_gain_rad_s, closing_lateral_pole_rad_s: the closing law's speed loop gain and
-      the double pole of its lateral point tracking (λ_max = 1/(10 T) = 2.5 rad/s, 3.2).
+      the double pole of its lateral point tracking (twice the λ_max = 1/(10 T) of 3.2: the
+      closing lasts about 0.5 s, and at λ T = 0.2 the sampled double pole is still well
+      damped, e^{-λT} = 0.82).
+    align_margin_m, align_lateral_tol_m, align_lateral_speed_m_s: the closing law stops
+      (relative to the ball) align_margin_m before the ball would reach the flipper tips
+      (`InterceptionParams.flipper_reach_m`) until it is aligned there: the robot within
+      align_lateral_tol_m of the ball's path, moving across it slower than
+      align_lateral_speed_m_s, and the ball within align_lateral_tol_m of the robot's x axis,
+      checked within align_margin_m of the stop.
+      The flippers are the ball's width apart: a ball met a few cm off the axis hits a tip.
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
     closing_entry_m: the closing law takes over no farther than this ahead of the ball.
     closing_turn_rate_rad_s: nor while the robot turns faster than this (its flippers, 0.3 m
@@ -374,7 +383,7 @@ class PlanningParams:
     closing_speed_tol_m_s: float = 0.2
     closing_heading_tol_rad: float = 0.15
     closing_speed_gain_rad_s: float = 8.0
-    closing_lateral_pole_rad_s: float = 2.5
+    closing_lateral_pole_rad_s: float = 5.0
     contact_tol_m: float = 0.015
     release_m: float = 0.15
     reclose_m: float = 0.035
@@ -388,6 +397,9 @@ class PlanningParams:
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
+    align_margin_m: float = 0.03
+    align_lateral_tol_m: float = 0.015
+    align_lateral_speed_m_s: float = 0.05
     closing_entry_m: float = 0.7
     closing_turn_rate_rad_s: float = 1.0
     bearing_time_constant_s: float = 0.1
@@ -406,14 +418,15 @@ class PlanningParams:
                     "clearance_m", "line_tol_m", "closing_lateral_tol_m",
                     "closing_lateral_speed_m_s", "closing_speed_tol_m_s",
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
-                    "closing_lateral_pole_rad_s", "closing_turn_rate_rad_s", "contact_tol_m", "release_m", "reclose_m",
+                    "closing_lateral_pole_rad_s", "closing_turn_rate_rad_s", "contact_tol_m",
+                    "release_m", "reclose_m", "align_lateral_tol_m", "align_lateral_speed_m_s",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
                     "hold_bearing_tol_rad",
                     "direction_jump_rad")
         if not self.closing_entry_m > self.clearance_m:
             raise ValueError("closing_entry_m must exceed clearance_m")
         for name in ("hold_gentle_s", "direction_time_constant_s", "closing_flat_m",
-                     "bearing_time_constant_s"):
+                     "bearing_time_constant_s", "align_margin_m"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if self.closing_exit_ticks < 1:
@@ -460,11 +473,13 @@ class ApproachPlan:
 @dataclass(frozen=True, eq=False)
 class KeepOut:
     """Where the robot's centre must not go: outside `box` (half sizes, m, centred on the world
-    origin: the field's walls less the robot's radius; None: anywhere) and inside `discs`
-    (centre, m, world, and radius, m: obstacles grown by the robot's radius and a margin)."""
+    origin: the field's walls less the robot's radius; None: anywhere), inside `discs`
+    (centre, m, world, and radius, m: obstacles grown by the robot's radius and a margin) and
+    within `segments`' distance (ends, m, world, and distance, m: the goals' nets)."""
 
     box: Array | None = None
     discs: tuple[tuple[Array, float], ...] = ()
+    segments: tuple[tuple[Array, Array, float], ...] = ()
 
     def excess(self, where: Array) -> Array:
         """How far (m) positions (..., 2) lie inside the forbidden region (0 where allowed)."""
@@ -473,7 +488,16 @@ class KeepOut:
             out = np.maximum(out, np.max(np.abs(where) - self.box, axis=-1))
         for centre, radius in self.discs:
             out = np.maximum(out, radius - np.hypot(*np.moveaxis(where - centre, -1, 0)))
+        for a, b, distance in self.segments:
+            out = np.maximum(out, distance - segment_distance(where, a, b))
         return out
+
+
+def segment_distance(where: Array, a: Array, b: Array) -> Array:
+    """Distance (m) from positions (..., 2) to the segment a-b."""
+    ab = b - a
+    k = np.clip(((where - a) @ ab) / float(ab @ ab), 0.0, 1.0)
+    return np.asarray(np.hypot(*np.moveaxis(where - a - k[..., None] * ab, -1, 0)))
 
 
 def _perp(d: Array) -> Array:
@@ -648,20 +672,25 @@ def on_closing_curve(u: float, w: float, du: float, dw: float, heading_error: fl
 
 
 def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v_c: float,
-                         prm: PlanningParams) -> tuple[float, float]:
+                         prm: PlanningParams, stop_at: float | None = None
+                         ) -> tuple[float, float]:
     """(ü, ẅ) (m/s², relative to the ball, along and across its path): the closing law.
 
     Along the path the relative speed follows u̇_d = -v(u) (`closing_speed`) with a speed loop
     of gain k and, within _CURVE_BAND of the curve, its feed-forward ü_d = a_c (-u̇)/v(u):
     ü = ü_d + k (u̇_d - u̇), speeding up towards the ball at a_1 at most (`closing_time`'s model);
     it meets the ball at v_c. a_c well below the wheels' capacity along the path leaves the
-    loop room to correct.
+    loop room to correct. With `stop_at` (m, beyond R_f) the curve is capped by
+    √(2 a_c (u - stop_at)): the robot comes to rest relative to the ball there.
     Across it, point tracking of the path with a double pole λ (3.16): ẅ = -2λ ẇ - λ² w.
     """
-    v = float(closing_speed(u, r_f, v_c, prm.closing_decel_m_s2, prm.closing_flat_m))
+    a_c = prm.closing_decel_m_s2
+    v = float(closing_speed(u, r_f, v_c, a_c, prm.closing_flat_m))
+    if stop_at is not None:
+        v = min(v, math.sqrt(2.0 * a_c * max(u - stop_at, 0.0)))
     near = -du >= v - _CURVE_BAND
-    ff = (prm.closing_decel_m_s2 * max(-du, 0.0) / v
-          if near and u > r_f + prm.closing_flat_m else 0.0)
+    ff = (a_c * max(-du, 0.0) / v
+          if near and u > r_f + prm.closing_flat_m and v > _CURVE_BAND else 0.0)
     ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
     lam = prm.closing_lateral_pole_rad_s
     return ddu, -2.0 * lam * dw - lam * lam * w

@@ -169,11 +169,27 @@ class Walls:
 Disc = tuple[Vector, float]
 """A static round obstacle: centre (m, world) and radius (m)."""
 
+Segment = tuple[Vector, Vector]
+"""A thin static barrier, a goal's net: its end points (m, world)."""
+
+
+def goal_nets(field: FieldConfig) -> tuple[Segment, ...]:
+    """The nets of the field's two goals (sides and back; the posts at the mouth's ends), their
+    inner faces: the goal mouth stays open."""
+    half_l, half_w = field.length_m / 2.0, field.goal_width_m / 2.0
+    nets: list[Segment] = []
+    for sign in (1.0, -1.0):
+        x_line, x_back = sign * half_l, sign * (half_l + field.goal_depth_m)
+        nets += [(np.array([x_line, y]), np.array([x_back, y])) for y in (half_w, -half_w)]
+        nets.append((np.array([x_back, -half_w]), np.array([x_back, half_w])))
+    return tuple(nets)
+
 
 @dataclass(frozen=True)
 class BallModel:
     """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g. Not
-    in the thesis: the field's walls (None: an open plane) and the ball's radius (m), and what a
+    in the thesis: the field's walls (None: an open plane), the goals' nets, and the ball's
+    radius (m), and what a
     bounce off a wall or an obstacle keeps of the ball's velocity across (restitution) and
     along (tangential) the surface. Measured in the world of `world.model` (a rolling ball,
     0.4-3 m/s, head-on to 60°, walls and obstacles alike): 0.09-0.47 across, rising with the
@@ -182,6 +198,7 @@ class BallModel:
     c_rr: float = 0.015
     g_m_s2: float = G_M_S2
     walls: Walls | None = None
+    nets: tuple[Segment, ...] = ()
     radius_m: float = 0.11
     restitution: float = 0.2
     tangential: float = 0.9
@@ -197,9 +214,12 @@ class BallModel:
 
     @classmethod
     def from_config(cls, ball: BallConfig, field: FieldConfig | None = None) -> BallModel:
-        """C_rr and the radius from the ball; the walls from `field` if given."""
+        """C_rr and the radius from the ball; the walls and the goals' nets from `field` if
+        given."""
+        if field is None:
+            return cls(c_rr=ball.rolling_resistance, radius_m=ball.radius_m)
         return cls(c_rr=ball.rolling_resistance, radius_m=ball.radius_m,
-                   walls=Walls.from_config(field) if field is not None else None)
+                   walls=Walls.from_config(field), nets=goal_nets(field))
 
     @property
     def deceleration_m_s2(self) -> float:
@@ -247,34 +267,56 @@ def _path_time(s: float, speed: float, c: float) -> float:
     return (speed - math.sqrt(max(speed * speed - 2.0 * c * s, 0.0))) / c
 
 
+def _disc_contact(q: Vector, u: Vector, R: float) -> tuple[float, Vector] | None:
+    """(s, outward unit normal) where a point at q from a disc's centre, moving along u, meets
+    the disc of radius R; None if it moves away or passes it by."""
+    b, gap2 = float(q @ u), float(q @ q) - R * R
+    if b >= 0.0 or b * b < gap2:
+        return None
+    s = max(0.0, -b - math.sqrt(max(b * b - gap2, 0.0)))
+    hit = q + s * u
+    return s, hit / float(np.hypot(*hit))
+
+
+def _segment_contact(p: Vector, u: Vector, a: Vector, b: Vector, R: float
+                     ) -> tuple[float, Vector] | None:
+    """The same for the points within R of the segment a-b: its faces, then its ends."""
+    t = (b - a) / float(np.hypot(*(b - a)))
+    n = np.array([-t[1], t[0]])
+    h, un = float((p - a) @ n), float(u @ n)
+    side = 1.0 if h >= 0.0 else -1.0
+    if un * side < 0.0:  # moving towards the segment's line
+        s = max(0.0, (side * R - h) / un) if abs(h) > R else 0.0
+        along = float((p + s * u - a) @ t)
+        if 0.0 <= along <= float(np.hypot(*(b - a))):
+            return s, side * n
+    hits = [hit for end in (a, b) if (hit := _disc_contact(p - end, u, R)) is not None]
+    return min(hits, key=lambda hit: hit[0]) if hits else None
+
+
 def _next_bounce(p: Vector, v: Vector, model: BallModel, discs: Sequence[Disc]
                  ) -> tuple[float, Vector] | None:
-    """(s, outward unit normal) of the rolling ball's next contact with a wall or a disc, or
-    None if it stops first; 0 s for a ball already touching one it moves into."""
+    """(s, outward unit normal) of the rolling ball's next contact with a wall, a goal's net or
+    a disc, or None if it stops first; 0 s for a ball already touching one it moves into."""
     speed = float(np.hypot(*v))
     if speed == 0.0:
         return None
     c = model.deceleration_m_s2
     reach = speed * speed / (2.0 * c) if c > 0.0 else math.inf  # distance to rest
     u = v / speed
-    best: tuple[float, Vector] | None = None
+    hits: list[tuple[float, Vector]] = []
     if model.walls is not None:
         box = model.walls.box(model.radius_m)
         for axis in (0, 1):
             if u[axis] != 0.0:
                 side = math.copysign(float(box[axis]), float(u[axis]))
                 s = max(0.0, (side - float(p[axis])) / float(u[axis]))
-                if s < reach and (best is None or s < best[0]):
-                    best = (s, -np.sign(u[axis]) * (np.arange(2) == axis))
-    for centre, radius in discs:
-        q, R = p - centre, radius + model.radius_m
-        b, gap2 = float(q @ u), float(q @ q) - R * R
-        if b >= 0.0 or b * b < gap2:  # moving away from it, or passing it by
-            continue
-        s = max(0.0, -b - math.sqrt(max(b * b - gap2, 0.0)))
-        if s < reach and (best is None or s < best[0]):
-            hit = q + s * u
-            best = (s, hit / float(np.hypot(*hit)))
+                hits.append((s, -np.sign(u[axis]) * (np.arange(2) == axis)))
+    hits += [hit for a, b in model.nets
+             if (hit := _segment_contact(p, u, a, b, model.radius_m)) is not None]
+    hits += [hit for centre, radius in discs
+             if (hit := _disc_contact(p - centre, u, radius + model.radius_m)) is not None]
+    best = min((hit for hit in hits if hit[0] < reach), key=lambda hit: hit[0], default=None)
     if best is None:
         return None
     return _path_time(best[0], speed, c), best[1]
@@ -385,6 +427,8 @@ class InterceptionParams:
     """Parameters of section 4.2; lengths in m, speeds m/s, accelerations m/s², λ in rad/s.
 
     holding_distance_m: R_f, robot centre to ball centre in possession (4.2.2, condition 1).
+    flipper_reach_m: robot centre to ball centre at which a ball off the robot's x axis meets
+      the flipper tips (front face, flippers and the ball's radius; > R_f).
     d_i_m: ball centre to I (4.4); ERRATA 8: > R_f.
     robot_radius_m: the chassis' (mode "planned" keeps its targets that far inside the walls
       and, with planning.obstacle_margin_m, off the obstacles).
@@ -409,6 +453,7 @@ class InterceptionParams:
     """
 
     holding_distance_m: float = 0.30
+    flipper_reach_m: float = 0.43
     d_i_m: float = 0.35
     robot_radius_m: float = 0.25
     navigation_constant: float = 3.0
@@ -443,6 +488,8 @@ class InterceptionParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not self.flipper_reach_m > self.holding_distance_m:
+            raise ValueError("flipper_reach_m must exceed holding_distance_m")
         if not self.d_i_m > self.holding_distance_m:  # ERRATA 8
             raise ValueError(f"d_i ({self.d_i_m} m) must exceed R_f ({self.holding_distance_m} m)")
         if not self.navigation_constant > 2.0:
@@ -464,10 +511,11 @@ class InterceptionParams:
     def from_config(cls, robot: RobotConfig, ball_config: BallConfig,
                     field: FieldConfig | None = None, **overrides: object
                     ) -> InterceptionParams:
-        """R_f and the radius from the robot, d_i = R_f + 0.05 m, the ball model from the ball
-        and the field's walls (none without `field`); keywords override."""
+        """R_f, the flippers' reach and the radius from the robot, d_i = R_f + 0.05 m, the ball
+        model from the ball and the field's walls (none without `field`); keywords override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
+                                     "flipper_reach_m": r_f + robot.flipper_length_m,
                                      "robot_radius_m": robot.body_radius_m,
                                      "ball": BallModel.from_config(ball_config, field)}
         values.update(overrides)
@@ -1098,6 +1146,7 @@ class Interceptor:
         self._jumps = 0  # ticks in a row the ball's direction has jumped from d
         self._off_curve = 0  # ticks in a row CLOSING's state has been off the closing curve
         self._off_face = 0  # ticks in a row the held ball has been off the robot's front
+        self._aligned = False  # mode "planned": CLOSING has been aligned for the flippers
         self._t = 0.0  # time since initialise (s), from the measured periods
         self._hold_since = 0.0  # when the hold (BRAKING) began (s)
         self._T = 0.04  # the last measured period (s)
@@ -1321,7 +1370,7 @@ class Interceptor:
                 self._off_curve = 0
         if (mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl)
                 and abs(robot.omega) <= pl.closing_turn_rate_rad_s):
-            mode, self._off_curve = M.CLOSING, 0
+            mode, self._off_curve, self._aligned = M.CLOSING, 0, False
         self._mode = mode
         self._t += T
         diag = dict(p_i=p_i, v_i=ball.v, theta_los=los.theta_los, range_m=los.range_m,
@@ -1337,7 +1386,17 @@ class Interceptor:
             a = braking_acceleration(robot, alpha, K, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if mode is M.CLOSING:
-            ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_c, pl)
+            # Not past the flipper tips' reach before the ball is on the axis and the robot on
+            # the ball's path, slow across it: a ball a few cm off would hit a tip.
+            # Checked there, within align_margin_m of the stop: aligned farther out, it may drift.
+            offset = gap * math.sin(wrap_angle(math.atan2(-r[1], -r[0]) - robot.theta))
+            stop = prm.flipper_reach_m + pl.align_margin_m
+            self._aligned = self._aligned or (u <= stop + pl.align_margin_m
+                                              and abs(w) <= pl.align_lateral_tol_m
+                                              and abs(dw) <= pl.align_lateral_speed_m_s
+                                              and abs(offset) <= pl.align_lateral_tol_m)
+            stop_at = None if self._aligned else stop
+            ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_c, pl, stop_at)
             a_w = ball.a + ddu * d + ddw * n
             a = self._fit(robot, chassis_acceleration(a_w, robot.theta, robot.omega, robot.v),
                           alpha, T)
@@ -1383,13 +1442,15 @@ class Interceptor:
                              T, pl, previous, keep_out=self._keep_out(), ball_heading=heading)
 
     def _keep_out(self) -> KeepOut:
-        """Beyond the walls and in this tick's obstacles, grown by the robot's radius and
-        PlanningParams.obstacle_margin_m: no place for the robot to meet the ball."""
+        """Beyond the walls, at the goals' nets and in this tick's obstacles, grown by the
+        robot's radius and PlanningParams.obstacle_margin_m: no place for the robot to meet the
+        ball."""
         prm = self.params
         walls, grow = prm.ball.walls, prm.robot_radius_m + prm.planning.obstacle_margin_m
         return KeepOut(walls.box(prm.robot_radius_m) if walls is not None else None,
                        tuple((np.asarray(c, dtype=np.float64), r + grow)
-                             for c, r in self._discs))
+                             for c, r in self._discs),
+                       tuple((a, b, grow) for a, b in prm.ball.nets))
 
     def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
                      ) -> ApproachPlan:
@@ -1419,11 +1480,14 @@ class Interceptor:
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then
-        kept while it still rolls; a ball at rest (below the rest speed), or never seen that
-        fast, is approached from the robot's side (the free side nearest it, `_free_side`),
-        straight: d follows the robot while it plans (so the robot is always on the ball's
-        "path") and is kept from CLOSING on. The side the ball came from may be blocked, and
-        any side will do for a ball at rest."""
+        kept while it still rolls, and kept from CLOSING on but for a bounce (the closing law
+        frames the motion relative to the ball, which any d does; v̂_b of a slow ball is mostly
+        noise, and a d that turns with it moves the path the robot closes along); a ball at rest
+        (below the rest speed), or never seen that fast, is approached from the robot's side
+        (the free side nearest it, `_free_side`, while planning; its own from CLOSING on),
+        straight: d follows the robot (so the robot is always on the ball's "path", and closes
+        in on it along its own bearing). The side the ball came from may be blocked, and any
+        side will do for a ball at rest."""
         pl = self.params.planning
         speed = float(np.hypot(*ball.v))
         if self._direction_moving and speed < self.params.rest_speed_m_s:
@@ -1434,17 +1498,19 @@ class Interceptor:
                 prev = self._direction
                 jump = abs(math.atan2(float(prev[0] * d[1] - prev[1] * d[0]), float(prev @ d)))
                 self._jumps = self._jumps + 1 if jump > pl.direction_jump_rad else 0
-                if self._jumps < 2:  # not a bounce: filter
+                if self._jumps < 2 and self._mode is not InterceptionMode.PLANNED:
+                    d = prev  # closing in: any d frames the relative motion, a kept one is calm
+                elif self._jumps < 2:  # not a bounce: filter
                     k = 1.0 - math.exp(-self._T / max(pl.direction_time_constant_s, _TINY))
                     d = self._direction + k * (d - self._direction)
                     d = d / float(np.hypot(*d))
             self._direction_moving = True
-        elif self._direction is not None and (self._direction_moving
-                                              or self._mode is not InterceptionMode.PLANNED):
+        elif self._direction is not None and self._direction_moving:
             d = self._direction
         else:
-            d = self._free_side(ball.p, (robot.p - ball.p) / gap if gap > 0.0
-                                else np.array([1.0, 0.0]))
+            own = (robot.p - ball.p) / gap if gap > 0.0 else np.array([1.0, 0.0])
+            planning = self._mode is InterceptionMode.PLANNED
+            d = self._free_side(ball.p, own) if planning else own
             self._direction_moving = False
         self._direction = d
         return d

@@ -6,9 +6,10 @@ space with `saturate` at α^a_MAX = 22 rad/s², wheel speeds at ω^a_MAX = 30 ra
 substeps of the navigation period; the ball follows the model of 4.1 (an independent copy here)
 and, once it touches the robot's front (distance R_f), is held there (`simulate`).
 `simulate_possession` is stricter, for the possession batch: perception-like noise on what the
-interceptor sees, obstacles the ball bounces off, a ball that is caught only if it meets the
-front face between the flippers below δ_v (else it bounces off the robot), then is pushed by
-the face (it rolls off if the robot backs away), and possession as the product defines it.
+interceptor sees, obstacles the ball bounces off, a ball that is caught only if it passes the
+flipper tips within TIP_SLACK_M of the robot's axis (else it is knocked off a tip) and meets
+the front face between the flippers below δ_v (else it bounces off the robot), then is pushed
+by the face (it rolls off if the robot backs away), and possession as the product defines it.
 """
 
 from __future__ import annotations
@@ -256,6 +257,26 @@ def test_ball_bounces_off_a_wall_keeping_restitution_across_and_tangential_along
     assert np.all(v[moving][-1] < 0.0)  # coming back out in both axes
 
 
+def test_goal_nets_come_from_the_field_and_the_ball_bounces_off_them() -> None:
+    field = FieldConfig()
+    model = BallModel.from_config(BallConfig(), field)
+    assert len(model.nets) == 6 and BallModel.from_config(BallConfig()).nets == ()
+    back = field.length_m / 2.0 + field.goal_depth_m
+    # Into the goal mouth: off the back net, and out again slowly.
+    tau = np.linspace(0.0, 6.0, 601)
+    p, v = predict_ball([7.0, 0.5], [3.0, 0.0], tau, model)
+    assert back - model.radius_m - 0.03 < p[:, 0].max() <= back - model.radius_m + 1e-9
+    assert v[-1, 0] == 0.0 and p[-1, 0] < back - 0.5
+    k = int(np.argmax(p[:, 0]))
+    assert v[k + 1, 0] < 0.0 and abs(v[k + 1, 0]) < model.restitution * 3.0
+    # Down onto a side net from outside the goal: off its face, never through it.
+    p, v = predict_ball([9.3, 3.0], [0.0, -2.0], tau, model)
+    lowest = field.goal_width_m / 2.0 + model.radius_m
+    assert lowest - 1e-9 <= p[:, 1].min() < lowest + 0.02
+    # Past the goal's corner post (the net's end) without touching: a straight roll.
+    np.testing.assert_allclose(predict_ball([9.8, 1.5], [-1.0, 0.0], 1.0, model)[0][1], 1.5)
+
+
 def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
     model = BallModel(c_rr=0.015)
     centre, radius = np.array([1.5, 0.1]), 0.25
@@ -280,10 +301,13 @@ def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
 
 
 def test_keep_out_measures_how_far_a_place_is_beyond_the_walls_or_in_a_disc() -> None:
-    keep_out = KeepOut(np.array([9.75, 6.75]), ((np.array([1.0, 0.0]), 0.6),))
-    where = np.array([[0.0, 0.0], [9.8, 0.0], [1.2, 0.0], [0.0, -7.0]])
-    np.testing.assert_allclose(keep_out.excess(where), [0.0, 0.05, 0.4, 0.25], atol=1e-12)
-    assert KeepOut().excess(where).tolist() == [0.0] * 4
+    net = (np.array([9.0, 1.0]), np.array([9.6, 1.0]), 0.35)
+    keep_out = KeepOut(np.array([9.75, 6.75]), ((np.array([1.0, 0.0]), 0.6),), (net,))
+    where = np.array([[0.0, 0.0], [9.8, 0.0], [1.2, 0.0], [0.0, -7.0], [9.3, 0.8], [8.8, 1.0],
+                      [9.3, 0.5]])
+    np.testing.assert_allclose(keep_out.excess(where), [0.0, 0.05, 0.4, 0.25, 0.15, 0.15, 0.0],
+                               atol=1e-12)
+    assert KeepOut().excess(where).tolist() == [0.0] * 7
 
 
 def test_a_ball_at_rest_against_an_obstacle_is_met_from_a_free_side() -> None:
@@ -894,6 +918,47 @@ def test_closing_law_meets_the_ball_at_v_c_in_about_the_planned_time(u0, s0) -> 
     assert float(v_curve) >= s0  # the targets start on or below the curve
 
 
+def test_closing_law_stops_short_of_the_flipper_tips_when_asked() -> None:
+    """With stop_at the relative motion comes to rest there, from the closing curve's speed,
+    without passing it."""
+    pl, v_c, dt = PlanningParams(), 0.2, 1e-3
+    stop_at = PARAMS_PRODUCT.flipper_reach_m + pl.align_margin_m
+    u, du, closest = 0.7, -float(closing_speed(0.7, R_F, v_c, pl.closing_decel_m_s2,
+                                               pl.closing_flat_m)), math.inf
+    for _ in range(3000):
+        ddu, _ = closing_acceleration(u, 0.0, du, 0.0, R_F, v_c, pl, stop_at)
+        du += ddu * dt
+        u += du * dt
+        closest = min(closest, u)
+    assert stop_at - 0.01 <= closest and u == pytest.approx(stop_at, abs=0.01)
+    assert abs(du) < 0.02
+
+
+def test_closing_waits_before_the_flipper_tips_until_the_ball_is_on_the_axis() -> None:
+    """The flippers are the ball's width apart: a ball met off the robot's axis hits a tip.
+    The robot enters CLOSING turning towards the ball and sliding sideways (within the
+    tolerances of entry); it reaches the tips' reach with the ball on its axis, within the
+    alignment tolerance, and later than it would without the wait, which arrives off it."""
+    params = PARAMS_PRODUCT
+    loose = dataclasses.replace(params, planning=dataclasses.replace(
+        params.planning, align_lateral_tol_m=10.0, align_lateral_speed_m_s=10.0))
+
+    def at_reach(p: InterceptionParams) -> tuple[float, float]:
+        run = simulate(Interceptor(p, LIM, mode="planned"),
+                       (0.68, 0.0, math.pi + 0.14, -0.8, 0.14, 0.5), np.zeros(2), np.zeros(2),
+                       p.ball.deceleration_m_s2, t_max=6.0)
+        assert run.contact is not None and run.modes[0][0] is InterceptionMode.CLOSING
+        t, r = next((t, r) for t, _, r in run.steps
+                    if math.hypot(*r.p) <= params.flipper_reach_m)
+        return t, float((B(r.theta).T @ -r.p)[1])
+
+    t_wait, offset_wait = at_reach(params)
+    t_loose, offset_loose = at_reach(loose)
+    assert abs(offset_wait) <= params.planning.align_lateral_tol_m
+    assert abs(offset_loose) > params.planning.align_lateral_tol_m
+    assert t_wait > t_loose
+
+
 def test_bound_along_a_given_ball_path() -> None:
     robot = RobotState(p=[-2.0, -2.0], theta=0.0, v=[0.3, 0.0], omega=0.0)
     p_b, v_b = np.array([-1.25, -3.25]), np.array([0.7, 0.7])
@@ -961,6 +1026,12 @@ def test_planned_mode_avoids_through_the_hook_while_planning_only() -> None:
 # ------------------------------------------------------------------------------------------
 
 R_BODY = ROBOT.footprint_radius_m + ROBOT.ball_radius_m  # a ball touching the hexagon's corner
+# The flippers are the ball's width apart: the ball passes their tips (its centre
+# flipper_reach_m from the robot's) only this close to the robot's axis. In the world's
+# compliant flippers (docs/experiments.md 7.4) a ball within 2 cm there was held in 83-90 % of
+# the closings, at 2-3 cm in half.
+TIP_SLACK_M = 0.025
+TIP_SPAN_M = ROBOT.flipper_gap_m / 2.0 + ROBOT.flipper_thickness_m + ROBOT.ball_radius_m
 POSSESSION_MARGIN_M, POSSESSION_HOLD_S = 0.03, 0.5  # scenario.InterceptParams' defaults
 BALL_RESTITUTION_ON_ROBOT = 0.5
 # Perception-like errors (σ): ball position 1 cm + 1 cm/m of range up to 3 cm (the camera's
@@ -975,7 +1046,8 @@ NOISE_TAU_S = {"ball_p": 0.2, "ball_v": 0.2, "robot_p": 0.5, "robot_v": 0.2}
 @dataclass
 class Possession:
     t: float | None = None  # start of the first possession held for POSSESSION_HOLD_S
-    first_touch: tuple[float, bool, float, InterceptionMode] | None = None  # t, pocket, |Δv|
+    # t, where ("pocket", "tip" or "body"), |Δv|, the mode
+    first_touch: tuple[float, str, float, InterceptionMode] | None = None
     bad_touches: int = 0  # touches outside the flippers or at |Δv| ≥ δ_v (the ball bounced)
     peak_wheel_ratio: float = 0.0
     modes: list[InterceptionMode] = field(default_factory=list)
@@ -1053,11 +1125,15 @@ def simulate_possession(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.n
                 dist = math.hypot(*rel)
                 q = B(th).T @ rel
                 in_pocket = abs(math.atan2(q[1], q[0])) <= FLIPPER_HALF_ANGLE
-                if dist <= (R_F if in_pocket else R_BODY):
+                at_tip = (q[0] > 0.0 and TIP_SLACK_M < abs(q[1]) <= TIP_SPAN_M
+                          and dist <= PARAMS_PRODUCT.flipper_reach_m)
+                if at_tip or dist <= (R_F if in_pocket else R_BODY):
+                    in_pocket = in_pocket and not at_tip
                     v_rel = bv - (vw + om * np.array([-rel[1], rel[0]]))
                     m = rel / dist
                     if out.first_touch is None:
-                        out.first_touch = (t, in_pocket, float(np.hypot(*v_rel)), cmd.mode)
+                        where = "tip" if at_tip else "pocket" if in_pocket else "body"
+                        out.first_touch = (t, where, float(np.hypot(*v_rel)), cmd.mode)
                     if in_pocket and math.hypot(*v_rel) < DELTA_V:  # caught
                         pressed = True
                         bp, bv = p + R_F * head, vw + om * R_F * np.array([-head[1], head[0]])
@@ -1065,7 +1141,9 @@ def simulate_possession(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.n
                         out.bad_touches += 1
                         if v_rel @ m < 0.0:
                             bv = bv - (1.0 + BALL_RESTITUTION_ON_ROBOT) * (v_rel @ m) * m
-                        bp = p + m * (R_F if in_pocket else R_BODY) * 1.001
+                        out_to = (PARAMS_PRODUCT.flipper_reach_m if at_tip
+                                  else R_F if in_pocket else R_BODY)
+                        bp = p + m * out_to * 1.001
             rel = bp - p
             q = B(th).T @ rel
             v_rel = bv - (vw + om * np.array([-rel[1], rel[0]]))
@@ -1218,13 +1296,17 @@ def test_planned_mode_gains_possession_near_the_bound(possession_batches, capsys
     success, ratios = figures["planned"]
     assert success >= 0.95
     assert float(ratios.min()) >= 1.0
-    assert float(np.median(ratios)) < 2.05
+    # 2.03 when the model let any ball between the flippers' angle in (no tips): the wait for
+    # the axis before the tips (CLOSING) costs about 0.5 s per capture and saves the ball.
+    assert float(np.median(ratios)) < 2.8
     assert float(np.median(ratios)) < float(np.median(figures["ipng"][1])) - 0.1
     assert figures["planned"][0] >= figures["ipng"][0]
     assert all(run.peak_wheel_ratio <= 1.0 + 1e-9 for _, run, _ in planned)  # within limits
-    touched_first_outside = sum(1 for _, run, _ in planned
-                                if run.first_touch is not None and not run.first_touch[1])
-    assert touched_first_outside <= 1  # the ball meets the front, through I
+    first = [run.first_touch[1] for _, run, _ in planned if run.first_touch is not None]
+    with capsys.disabled():
+        print(f"first touches, planned: {first.count('pocket')} between the flippers,"
+              f" {first.count('tip')} on a tip, {first.count('body')} on the body")
+    assert first.count("body") <= 1  # the ball meets the front, through I
     assert sum(b for _, _, b in planned) >= 5  # bounces are in the set
 
 

@@ -64,7 +64,12 @@ class ChassisCommand:
 
 
 class PrimitiveAction(abc.ABC):
+    """A primitive action; one with a target may expose it as `goal_position()` (m, world, or
+    None), the horizon of the obstacle avoider's safety condition (5.7) when it is wrapped in
+    `AvoidObstacles`. A goal that moves (`goal_moves`: the ball's) is not judged unreachable."""
+
     name: ClassVar[str]
+    goal_moves: ClassVar[bool] = False
 
     def initialise(self, beliefs: Beliefs) -> None:
         """Called when the action takes control of the robot."""
@@ -231,7 +236,7 @@ class AvoidObstacles(PrimitiveAction):
                                                      beliefs.obstacles, self.params, period_s,
                                                      goal=goal)
             linear = robot_acceleration(result.command_world, theta, omega, v_robot)
-        self.unreachable = result.unreachable
+        self.unreachable = result.unreachable and not self.inner.goal_moves
         return dataclasses.replace(command, value=np.array([*linear, command.value[2]]),
                                    avoiding=result.active)
 
@@ -267,11 +272,16 @@ class InterceptBall(PrimitiveAction):
     with the field's walls) for `MEMORY_S`, and for as long as the ball it predicts lies beyond
     the camera's range (the robot could not see it there, so it goes to look); with none at all
     the robot stops and waits.
+    Closing in on the ball and holding it (mode "planned"), the goal for the obstacle avoider
+    is where the robot's centre meets the ball, so that an obstacle beyond the ball, which the
+    robot will not reach, does not push it off the ball's axis.
     Succeeds when the interceptor has braked to rest.
     """
 
     name = "intercept_ball"
+    goal_moves = True
     MEMORY_S = 3.0
+    _CLOSE_IN = (InterceptionMode.CLOSING, InterceptionMode.BRAKING, InterceptionMode.DONE)
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
                  field: FieldConfig | None = None, camera_range_m: float = math.inf) -> None:
@@ -291,9 +301,14 @@ class InterceptBall(PrimitiveAction):
                                        avoid=self.ball_avoidance if params.mode == "planned"
                                        else None)
         self._last_seen: tuple[float, BallState] | None = None
+        self._contact: np.ndarray | None = None  # the robot's centre at contact, closing in
 
     def initialise(self, beliefs: Beliefs) -> None:
         self.interceptor.initialise()
+        self._contact = None
+
+    def goal_position(self) -> np.ndarray | None:
+        return self._contact
 
     def _ball(self, beliefs: Beliefs) -> BallState | None:
         """The ball now: perceived, or predicted from the last estimate."""
@@ -314,6 +329,7 @@ class InterceptBall(PrimitiveAction):
 
     def step(self, beliefs: Beliefs, period_s: float) -> ChassisCommand:
         ball = self._ball(beliefs)
+        self._contact = None
         if ball is None:
             return _stop(beliefs, "none", "no ball")
         discs = [(np.array(o.position), o.radius) for o in beliefs.obstacles
@@ -322,6 +338,9 @@ class InterceptBall(PrimitiveAction):
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s, discs)
         p_i = command.diagnostics.p_i
+        if self.interceptor.planned and command.mode in self._CLOSE_IN:
+            prm = self.params
+            self._contact = ball.p + prm.holding_distance_m / prm.d_i_m * (p_i - ball.p)
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,
                               markers={"interception point": (float(p_i[0]), float(p_i[1]))})
