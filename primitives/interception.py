@@ -79,10 +79,14 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
 - A slow ball rolling away from a robot close behind it (a ball the face knocked ahead, most
   often) is caught up from behind (d reversed) when that plan is sooner: going round it to
   meet it ahead took seconds and often knocked it again (`Interceptor._choose_side`).
-- The prediction bounces the ball off the field's walls and the static obstacles of the tick
-  (`predict_ball` with `BallModel.walls` and discs), the targets turn with it (`ball_heading`),
-  and no target may put the robot beyond the walls or in an obstacle (`KeepOut`); a ball at
-  rest is met from the free side nearest the robot's (`Interceptor._free_side`).
+- The flippers are the ball's width apart: CLOSING stops short of their tips until the ball
+  is on the robot's axis and the robot on the ball's path; the approach line d is kept from
+  CLOSING on (a ball at rest: the robot's own bearing).
+- The prediction bounces the ball off the field's walls, the goals' nets and the static
+  obstacles of the tick (`predict_ball` with `BallModel.walls`, `BallModel.nets` and discs),
+  the targets turn with it (`ball_heading`), and no target may put the robot beyond the
+  walls, at a net or in an obstacle (`KeepOut`); a ball at rest is met from the free side
+  nearest the robot's (`Interceptor._free_side`).
 """
 
 from __future__ import annotations
@@ -1301,8 +1305,9 @@ class Interceptor:
         ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
         (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on the ball's
         path within closing_entry_m and facing it (`on_closing_curve`): `closing_acceleration`
-        along and across the path, facing λ(t) (filtered), α first; back to PLANNED if the
-        state leaves the curve. BRAKING at u ≤ R_f + contact_tol_m: (4.23) at C_rr g +
+        along and across the path, facing λ(t) (filtered), α first, stopping short of the
+        flipper tips until aligned for them; back to PLANNED if the state leaves the curve.
+        BRAKING at u ≤ R_f + contact_tol_m: (4.23) at C_rr g +
         hold_extra_decel for hold_gentle_s, then at K, while the robot moves away from the ball
         (the ball presses on the front face); at no more than 0.8 C_rr g while it pushes the
         ball (a harder braking would let it roll off). From the hold back to PLANNED if the ball
