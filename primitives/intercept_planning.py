@@ -328,10 +328,9 @@ class PlanningParams:
       damped, e^{-λT} = 0.82).
     align_margin_m, align_lateral_tol_m, align_lateral_speed_m_s: the closing law stops
       (relative to the ball) align_margin_m before the ball would reach the flipper tips
-      (`InterceptionParams.flipper_reach_m`) until it is aligned there: the robot within
-      align_lateral_tol_m of the ball's path, moving across it slower than
-      align_lateral_speed_m_s, and the ball within align_lateral_tol_m of the robot's x axis,
-      checked within align_margin_m of the stop.
+      (`InterceptionParams.flipper_reach_m`) until it is aligned there: the robot moving
+      across the ball's path slower than align_lateral_speed_m_s and the ball within
+      align_lateral_tol_m of the robot's x axis, checked within align_margin_m of the stop.
       The flippers are the ball's width apart: a ball met a few cm off the axis hits a tip.
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
     closing_entry_m: the closing law takes over no farther than this ahead of the ball.
@@ -351,8 +350,9 @@ class PlanningParams:
       or off the robot's x axis by more than hold_bearing_tol_rad (not between the flippers:
       asin(gap / 2 / R_f) = 0.38 rad) for closing_exit_ticks ticks, is lost: plan again.
     reclose_m: a ball at rest farther than R_f + reclose_m from the robot in the hold (it
-      bounced off the face and rolled ahead) for closing_exit_ticks ticks: plan again (the
-      closing law then brings it in, from where the robot stands).
+      bounced off the face and rolled ahead, or it stuck between the flippers short of the
+      face: they are its width apart) for closing_exit_ticks ticks: plan again (the closing law
+      then brings it in, from where the robot stands). Below the possession margin (3 cm).
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
@@ -386,7 +386,7 @@ class PlanningParams:
     closing_lateral_pole_rad_s: float = 5.0
     contact_tol_m: float = 0.015
     release_m: float = 0.15
-    reclose_m: float = 0.035
+    reclose_m: float = 0.015
     hold_bearing_tol_rad: float = 0.35
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1

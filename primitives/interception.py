@@ -80,8 +80,8 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
   often) is caught up from behind (d reversed) when that plan is sooner: going round it to
   meet it ahead took seconds and often knocked it again (`Interceptor._choose_side`).
 - The flippers are the ball's width apart: CLOSING stops short of their tips until the ball
-  is on the robot's axis and the robot on the ball's path; the approach line d is kept from
-  CLOSING on (a ball at rest: the robot's own bearing).
+  is on the robot's axis and the robot slow across the ball's path; the approach line d is
+  kept from CLOSING on (a ball at rest: the robot's own bearing).
 - The prediction bounces the ball off the field's walls, the goals' nets and the static
   obstacles of the tick (`predict_ball` with `BallModel.walls`, `BallModel.nets` and discs),
   the targets turn with it (`ball_heading`), and no target may put the robot beyond the
@@ -1391,13 +1391,12 @@ class Interceptor:
             a = braking_acceleration(robot, alpha, K, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if mode is M.CLOSING:
-            # Not past the flipper tips' reach before the ball is on the axis and the robot on
-            # the ball's path, slow across it: a ball a few cm off would hit a tip.
+            # Not past the flipper tips' reach before the ball is on the axis and the robot
+            # slow across the ball's path: a ball a few cm off would hit a tip.
             # Checked there, within align_margin_m of the stop: aligned farther out, it may drift.
             offset = gap * math.sin(wrap_angle(math.atan2(-r[1], -r[0]) - robot.theta))
             stop = prm.flipper_reach_m + pl.align_margin_m
             self._aligned = self._aligned or (u <= stop + pl.align_margin_m
-                                              and abs(w) <= pl.align_lateral_tol_m
                                               and abs(dw) <= pl.align_lateral_speed_m_s
                                               and abs(offset) <= pl.align_lateral_tol_m)
             stop_at = None if self._aligned else stop
