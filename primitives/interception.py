@@ -192,10 +192,9 @@ def goal_nets(field: FieldConfig) -> tuple[Segment, ...]:
 @dataclass(frozen=True)
 class BallModel:
     """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g. Not
-    in the thesis: the field's walls (None: an open plane), the goals' nets, and the ball's
-    radius (m), and what a
-    bounce off a wall or an obstacle keeps of the ball's velocity across (restitution) and
-    along (tangential) the surface. Measured in the world of `world.model` (a rolling ball,
+    in the thesis: the field's walls (None: an open plane), the goals' nets, the ball's radius
+    (m), and what a bounce off a wall, a net or an obstacle keeps of the ball's velocity across
+    (restitution) and along (tangential) the surface. Measured in the world of `world.model` (a rolling ball,
     0.4-3 m/s, head-on to 60°, walls and obstacles alike): 0.09-0.47 across, rising with the
     speed, and 0.83-0.92 along."""
 
@@ -516,7 +515,8 @@ class InterceptionParams:
                     field: FieldConfig | None = None, **overrides: object
                     ) -> InterceptionParams:
         """R_f, the flippers' reach and the radius from the robot, d_i = R_f + 0.05 m, the ball
-        model from the ball and the field's walls (none without `field`); keywords override."""
+        model from the ball and the field's walls and goal nets (none without `field`);
+        keywords override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
                                      "flipper_reach_m": r_f + robot.flipper_length_m,
@@ -1392,8 +1392,8 @@ class Interceptor:
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
         if mode is M.CLOSING:
             # Not past the flipper tips' reach before the ball is on the axis and the robot
-            # slow across the ball's path: a ball a few cm off would hit a tip.
-            # Checked there, within align_margin_m of the stop: aligned farther out, it may drift.
+            # slow across the ball's path (a ball a few cm off would hit a tip), checked within
+            # align_margin_m of the stop (aligned farther out, it may still drift off).
             offset = gap * math.sin(wrap_angle(math.atan2(-r[1], -r[0]) - robot.theta))
             stop = prm.flipper_reach_m + pl.align_margin_m
             self._aligned = self._aligned or (u <= stop + pl.align_margin_m
