@@ -612,7 +612,8 @@ class InterceptionDiagnostics:
     lam, lambda_min: tracking's λ and its overshoot-free minimum (None outside tracking);
     a_b: the LOS conditioning (None outside IPNG); overshoot_inevitable: tracking found no λ
     both overshoot-free and within limits; t_meet, target: mode "planned"'s t* (s) and the
-    target it plans for (None outside PLANNED).
+    target it plans for (None outside PLANNED); contact: where the robot's centre meets the
+    ball, R_f from it along d (mode "planned" from CLOSING on; None otherwise).
     """
 
     p_i: Vector
@@ -627,6 +628,7 @@ class InterceptionDiagnostics:
     overshoot_inevitable: bool = False
     t_meet: float | None = None
     target: str | None = None
+    contact: Vector | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -1379,7 +1381,8 @@ class Interceptor:
         self._mode = mode
         self._t += T
         diag = dict(p_i=p_i, v_i=ball.v, theta_los=los.theta_los, range_m=los.range_m,
-                    los_rate=los.los_rate, bearing=bearing)
+                    los_rate=los.los_rate, bearing=bearing,
+                    contact=None if mode is M.PLANNED else ball.p + r_f * d)
 
         if mode in (M.BRAKING, M.DONE):
             c = prm.ball.deceleration_m_s2

@@ -168,3 +168,31 @@ def test_a_lost_ball_is_followed_while_it_would_be_out_of_sight(camera_range_m, 
     later = Beliefs(t=4.0, pose=np.zeros(3), velocity=np.zeros(3))
     assert InterceptBall.MEMORY_S < later.t
     assert (action.step(later, 0.04).primitive != "no ball") == looks_on
+
+
+def test_closing_in_the_avoider_ignores_an_obstacle_beyond_the_ball() -> None:
+    """A ball at rest 0.6 m ahead, an obstacle just beyond it: closing in, the goal handed to
+    the avoider is where the robot's centre meets the ball (R_f short of it), which the
+    obstacle's disc, grown by the robot's body and the margin, does not reach: the
+    interceptor's command passes unchanged. Without that goal the avoider steers away."""
+    robot = RobotConfig()
+    ball = BallEstimate(position=(0.6, 0.0), velocity=(0.0, 0.0), acceleration=(0.0, 0.0),
+                        sigma=0.01, age_s=0.0)
+    seen = Beliefs(t=0.0, pose=np.zeros(3), velocity=np.zeros(3), ball=ball,
+                   obstacles=(ObstacleEstimate(position=(1.0, 0.0), velocity=(0.0, 0.0),
+                                               radius=0.2),))
+    avoiding = {}
+    for with_goal in (True, False):
+        inner = InterceptBall(InterceptParams(mode="planned"), robot, BallConfig(), FieldConfig())
+        action = AvoidObstacles(inner, robot, "thesis", 0.1)
+        action.initialise(seen)
+        if not with_goal:
+            inner.goal_position = lambda: None
+        command = action.step(seen, 0.04)
+        assert command.primitive == "closing"
+        avoiding[with_goal] = command.avoiding
+        if with_goal:
+            np.testing.assert_allclose(inner.goal_position(),
+                                       [0.6 - robot.ball_holding_distance_m, 0.0], atol=1e-9)
+            assert action.status() is Status.RUNNING
+    assert avoiding == {True: False, False: True}

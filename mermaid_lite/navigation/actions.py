@@ -281,7 +281,6 @@ class InterceptBall(PrimitiveAction):
     name = "intercept_ball"
     goal_moves = True
     MEMORY_S = 3.0
-    _CLOSE_IN = (InterceptionMode.CLOSING, InterceptionMode.BRAKING, InterceptionMode.DONE)
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
                  field: FieldConfig | None = None, camera_range_m: float = math.inf) -> None:
@@ -338,9 +337,7 @@ class InterceptBall(PrimitiveAction):
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s, discs)
         p_i = command.diagnostics.p_i
-        if self.interceptor.planned and command.mode in self._CLOSE_IN:
-            prm = self.params
-            self._contact = ball.p + prm.holding_distance_m / prm.d_i_m * (p_i - ball.p)
+        self._contact = command.diagnostics.contact
         return ChassisCommand("acceleration", np.array(command.value), "none",
                               primitive=command.mode.value,
                               markers={"interception point": (float(p_i[0]), float(p_i[1]))})
