@@ -300,7 +300,7 @@ def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
     np.testing.assert_allclose(missed, predict_ball([0.0, 0.0], [1.0, 0.0], tau, model)[0])
 
 
-def test_keep_out_measures_how_far_a_place_is_beyond_the_walls_or_in_a_disc() -> None:
+def test_keep_out_measures_how_far_a_place_is_beyond_the_walls_in_a_disc_or_at_a_net() -> None:
     net = (np.array([9.0, 1.0]), np.array([9.6, 1.0]), 0.35)
     keep_out = KeepOut(np.array([9.75, 6.75]), ((np.array([1.0, 0.0]), 0.6),), (net,))
     where = np.array([[0.0, 0.0], [9.8, 0.0], [1.2, 0.0], [0.0, -7.0], [9.3, 0.8], [8.8, 1.0],
