@@ -25,7 +25,8 @@ from mermaid_lite.viz import RerunSink
 
 NODE_ID = "recorder"
 INFO_TIMEOUT_S = 60.0
-FINAL_STATUS_TIMEOUT_S = 15.0
+FINAL_STATUS_TIMEOUT_S = 15.0  # after the world's End, for each node's last status
+STOPPED_STATUS_TIMEOUT_S = 2.0  # when stopped: the launcher SIGKILLs after STOP_GRACE_S
 
 
 def has_display() -> bool:
@@ -83,7 +84,8 @@ class _Recorder:
             received = self.process.poll(1.0)
             if received is not None:
                 ended = self.handle(received.key, received.message)
-        deadline = time.monotonic() + FINAL_STATUS_TIMEOUT_S
+        wait = STOPPED_STATUS_TIMEOUT_S if self.process.should_stop() else FINAL_STATUS_TIMEOUT_S
+        deadline = time.monotonic() + wait
         while not self.expected <= self.finals.keys() and time.monotonic() < deadline:
             received = self.process.poll(0.2)
             if received is not None:

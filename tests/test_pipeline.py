@@ -152,6 +152,7 @@ def test_no_process_survives_when_the_launcher_is_stopped(tmp_path, how):
             launcher.kill()
     if how == "SIGTERM":
         assert launcher.returncode == 130
+        assert _read_json(out / "metrics.json") is not None  # the run so far is kept
     _, alive = psutil.wait_procs(children, timeout=30)
     running = [p for p in alive if _running(p)]  # an unreaped zombie has exited
     assert running == [], [p.cmdline() for p in running]
