@@ -668,8 +668,10 @@ class BallAvoidance:
     interceptor's world acceleration goes through the torque form (5.20)-(5.21).
 
     Capture is ready while the robot is in the capture funnel (`in_capture_funnel`), facing
-    the ball within heading_tol_rad plus the angle it can still turn through before contact
-    (½ turn_accel_rad_s2 t², t the gap to the face over the closing speed, at least
+    the ball within heading_tol_rad, and within the angle that puts the ball lateral_tol_m
+    off its axis (the flippers are the ball's width apart: a ball met off the axis hits a
+    tip), plus the angle it can still turn through before the ball reaches the flipper tips
+    (½ turn_accel_rad_s2 t², t the gap to reach_m over the closing speed, at least
     min_closing_m_s): far ahead of the ball the robot may still be turning. Once ready, the
     funnel's angles widen by `hysteresis` so that noise does not toggle it. The ball's disc
     gets the radius that keeps its centre `clearance_m` from the robot's centre (params' body
@@ -679,8 +681,10 @@ class BallAvoidance:
     params: AvoidanceParams
     clearance_m: float
     holding_distance_m: float
+    reach_m: float  # the ball's centre from the robot's when it reaches the flipper tips
     half_angle_rad: float = 0.5
     heading_tol_rad: float = 0.35
+    lateral_tol_m: float = 0.04
     turn_accel_rad_s2: float = 2.0
     min_closing_m_s: float = 0.3
     hysteresis: float = 1.5
@@ -701,12 +705,12 @@ class BallAvoidance:
         bearing = math.atan2(-r[1], -r[0])
         rel = np.asarray(v, dtype=float) - np.asarray(bv, dtype=float)
         closing = -float(rel @ r) / max(gap, 1e-9)  # m/s, towards the ball
-        t_contact = max(gap - self.holding_distance_m, 0.0) / max(closing, self.min_closing_m_s)
-        turnable = 0.5 * self.turn_accel_rad_s2 * t_contact ** 2
+        t_tips = max(gap - self.reach_m, 0.0) / max(closing, self.min_closing_m_s)
+        turnable = 0.5 * self.turn_accel_rad_s2 * t_tips ** 2
+        facing = min(self.heading_tol_rad, math.asin(min(1.0, self.lateral_tol_m / max(gap, 1e-9))))
         scale = self.hysteresis if self.ready else 1.0
         self.ready = in_capture_funnel(r, d, wrap_angle(theta - bearing), self.holding_distance_m,
-                                       scale * self.half_angle_rad,
-                                       scale * self.heading_tol_rad + turnable)
+                                       scale * self.half_angle_rad, scale * facing + turnable)
         radius = self.clearance_m - self.params.body_radius_m - self.params.safety_margin_m
         seen = with_ball_as_obstacle([], b, bv, radius, self.ready)
         return np.asarray(avoid_acceleration(p, v, a_world, seen, self.params, T).command_world)

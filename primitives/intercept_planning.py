@@ -340,6 +340,10 @@ class PlanningParams:
     hold_extra_decel_m_s2, hold_gentle_s: the hold first brakes at C_rr g + this for
       hold_gentle_s (the ball, pressed on the front face, is not yet caught when the estimate
       says so: harder braking would meet it faster), then at K.
+    seat_tol_m, seat_speed_m_s, seat_time_s: in its first seat_time_s the hold brings a
+      ball between the flippers farther than R_f + seat_tol_m from the robot onto the face,
+      closing at seat_speed_m_s at most relative to it (`seat_acceleration`; a ball that
+      bounced off the face rolls on ahead of it, and braking would let it), then brakes.
     direction_time_constant_s: d is low-pass filtered with this time constant (its noise is
       σ_v / |ṗ_b| rad and moves the path frame); a change beyond direction_jump_rad two ticks
       in a row (a bounce) is taken at once.
@@ -391,7 +395,7 @@ class PlanningParams:
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
     side_switch_s: float = 0.3
-    chase_rest_s: float = 4.0
+    chase_rest_s: float = 10.0
     chase_range_m: float = 1.5
     obstacle_margin_m: float = 0.1
     turn_coupling_m_s2: float = 1.0
@@ -405,6 +409,9 @@ class PlanningParams:
     bearing_time_constant_s: float = 0.1
     hold_extra_decel_m_s2: float = 0.1
     hold_gentle_s: float = 0.5
+    seat_tol_m: float = 0.02
+    seat_speed_m_s: float = 0.15
+    seat_time_s: float = 0.8
     direction_time_constant_s: float = 0.15
     direction_jump_rad: float = 0.35
 
@@ -421,11 +428,11 @@ class PlanningParams:
                     "closing_lateral_pole_rad_s", "closing_turn_rate_rad_s", "contact_tol_m",
                     "release_m", "reclose_m", "align_lateral_tol_m", "align_lateral_speed_m_s",
                     "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
-                    "hold_bearing_tol_rad",
+                    "hold_bearing_tol_rad", "seat_tol_m", "seat_speed_m_s",
                     "direction_jump_rad")
         if not self.closing_entry_m > self.clearance_m:
             raise ValueError("closing_entry_m must exceed clearance_m")
-        for name in ("hold_gentle_s", "direction_time_constant_s", "closing_flat_m",
+        for name in ("hold_gentle_s", "seat_time_s", "direction_time_constant_s", "closing_flat_m",
                      "bearing_time_constant_s", "align_margin_m"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
@@ -694,3 +701,30 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
     ddu = max(ff + prm.closing_speed_gain_rad_s * (-v - du), -prm.closing_accel_m_s2)
     lam = prm.closing_lateral_pole_rad_s
     return ddu, -2.0 * lam * dw - lam * lam * w
+
+
+def seat_acceleration(gap: float, gap_rate: float, r_f: float, prm: PlanningParams) -> float:
+    """The relative acceleration (m/s², along the ball-to-robot line) that seats a ball held
+    between the flippers on the front face: the gap's rate follows
+    -min(seat_speed_m_s, λ (gap - R_f)) (λ the closing law's lateral pole) with the closing
+    law's speed gain, so the face meets the ball at seat_speed_m_s at most."""
+    rate = -min(prm.seat_speed_m_s, prm.closing_lateral_pole_rad_s * max(gap - r_f, 0.0))
+    return prm.closing_speed_gain_rad_s * (rate - gap_rate)
+
+
+def turn_time(delta: float, omega: float, alpha: float, omega_max: float) -> float:
+    """The least time (s) to turn through `delta` (rad, signed) from the rate `omega` (rad/s)
+    to rest, with |ω̇| ≤ alpha and |ω| ≤ omega_max: the bang-bang of a double integrator
+    (accelerate towards the target, cruise at omega_max if reached, brake; a robot already
+    turning too fast towards it brakes first and comes back)."""
+    if delta < 0.0:
+        delta, omega = -delta, -omega
+    omega = min(omega, omega_max)
+    if omega * abs(omega) / (2.0 * alpha) <= delta:  # accelerate first
+        peak = math.sqrt(alpha * delta + 0.5 * omega * omega)
+        if peak <= omega_max:
+            return (2.0 * peak - omega) / alpha
+        cruise = delta - (2.0 * omega_max**2 - omega * omega) / (2.0 * alpha)
+        return (2.0 * omega_max - omega) / alpha + cruise / omega_max
+    peak = math.sqrt(0.5 * omega * omega - alpha * delta)  # overshoot: brake, turn back
+    return (omega + 2.0 * peak) / alpha

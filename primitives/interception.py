@@ -108,6 +108,8 @@ from primitives.intercept_planning import (
     closing_acceleration,
     on_closing_curve,
     plan_approach,
+    seat_acceleration,
+    turn_time,
 )
 from primitives.kinematics import B, B_dot, Vector, check_period, wrap_angle
 from primitives.limits import WheelLimits, admissible_gain, largest_fit
@@ -1309,7 +1311,9 @@ class Interceptor:
         path within closing_entry_m and facing it (`on_closing_curve`): `closing_acceleration`
         along and across the path, facing λ(t) (filtered), α first, stopping short of the
         flipper tips until aligned for them; back to PLANNED if the state leaves the curve.
-        BRAKING at u ≤ R_f + contact_tol_m: (4.23) at C_rr g +
+        BRAKING at u ≤ R_f + contact_tol_m: first, for seat_time_s at most, the ball is
+        brought onto the face (`seat_acceleration`) while it is farther than R_f + seat_tol_m;
+        then (4.23) at C_rr g +
         hold_extra_decel for hold_gentle_s, then at K, while the robot moves away from the ball
         (the ball presses on the front face); at no more than 0.8 C_rr g while it pushes the
         ball (a harder braking would let it roll off). From the hold back to PLANNED if the ball
@@ -1385,6 +1389,12 @@ class Interceptor:
                     contact=None if mode is M.PLANNED else ball.p + r_f * d)
 
         if mode in (M.BRAKING, M.DONE):
+            if gap > r_f + pl.seat_tol_m and self._t - T - self._hold_since < pl.seat_time_s:
+                e = r / gap
+                a_w = ball.a + seat_acceleration(gap, float(rel @ e), r_f, pl) * e
+                a = self._fit(robot, chassis_acceleration(a_w, robot.theta, robot.omega,
+                                                          robot.v), alpha, T)
+                return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
             c = prm.ball.deceleration_m_s2
             K = prm.braking_decel
             if self._t - T - self._hold_since < pl.hold_gentle_s:
@@ -1396,12 +1406,13 @@ class Interceptor:
         if mode is M.CLOSING:
             # Not past the flipper tips' reach before the ball is on the axis and the robot
             # slow across the ball's path (a ball a few cm off would hit a tip), checked within
-            # align_margin_m of the stop (aligned farther out, it may still drift off).
+            # align_margin_m of the stop (aligned farther out, it may still drift off). A ball
+            # already within the tips' reach (it rolled in) is closed on.
             offset = gap * math.sin(wrap_angle(math.atan2(-r[1], -r[0]) - robot.theta))
             stop = prm.flipper_reach_m + pl.align_margin_m
-            self._aligned = self._aligned or (u <= stop + pl.align_margin_m
-                                              and abs(dw) <= pl.align_lateral_speed_m_s
-                                              and abs(offset) <= pl.align_lateral_tol_m)
+            self._aligned = self._aligned or u <= prm.flipper_reach_m or (
+                u <= stop + pl.align_margin_m and abs(dw) <= pl.align_lateral_speed_m_s
+                and abs(offset) <= pl.align_lateral_tol_m)
             stop_at = None if self._aligned else stop
             ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_c, pl, stop_at)
             a_w = ball.a + ddu * d + ddw * n
@@ -1462,13 +1473,13 @@ class Interceptor:
     def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
                      ) -> ApproachPlan:
         """While planning for a rolling ball: meet it ahead (d, as in 4.2) or catch it up from
-        behind (-d, not in the thesis), whichever plan is sooner to contact (the present side
-        by side_switch_s); a ball at rest is approached from the robot's side. From behind,
-        the face closes on the ball at v_c and the hold then pushes it (braking below C_rr g):
-        a slow ball rolling away is caught without going round it (a ball the face knocked
-        ahead, most often). Robot and ball then stop no sooner than the ball would by itself, so
-        only a ball that comes to rest within chase_rest_s, rolling away from a robot within
-        chase_range_m of it, is caught up (farther out, meeting it ahead was as fast)."""
+        behind (-d, not in the thesis), whichever is sooner to contact, the plan or the turn to
+        face the ball from that side (the present side by side_switch_s); a ball at rest is
+        approached from the robot's side. From behind, the face closes on the ball at v_c and
+        the hold then pushes it (braking below C_rr g): a ball rolling away is caught without
+        going round it and turning to face it there. Robot and ball then stop no sooner than
+        the ball would by itself, so only a ball that comes to rest within chase_rest_s,
+        rolling away from a robot within chase_range_m of it, is caught up."""
         pl = self.params.planning
         rest_in = float(np.hypot(*ball.v)) / self.params.ball.deceleration_m_s2
         r = robot.p - ball.p
@@ -1480,10 +1491,18 @@ class Interceptor:
         mine, other = (-d, d) if self._behind else (d, -d)
         keep = self._plan(robot, ball, mine, T, self._target)
         switch = self._plan(robot, ball, other, T)
-        if switch.t_total + pl.side_switch_s < keep.t_total:
+        if self._side_time(robot, switch, other) + pl.side_switch_s < self._side_time(
+                robot, keep, mine):
             self._behind = not self._behind
             return switch
         return keep
+
+    def _side_time(self, robot: RobotState, plan: ApproachPlan, d: Vector) -> float:
+        """The time to contact from side d (unit, from the ball): the plan's, or the turn to
+        face the ball from there, ∠(-d), if that takes longer (the plan leaves the turn out)."""
+        turn = turn_time(wrap_angle(math.atan2(-d[1], -d[0]) - robot.theta), robot.omega,
+                         _SHAPER_SHARE * self._alpha_limit, self.params.bearing_rate_limit_rad_s)
+        return max(plan.t_total, turn)
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
         """d: v̂_b, low-pass filtered, while the ball is faster than direction_speed_m_s, then

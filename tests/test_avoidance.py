@@ -475,7 +475,8 @@ def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
     funnel, facing it: the ball is no obstacle and the command passes unchanged."""
     params = AvoidanceParams.for_robot(ROBOT, safety_margin_m=0.05)
     clearance = ROBOT.body_radius_m + ROBOT.ball_radius_m + 0.05
-    block = BallAvoidance(params, clearance, ROBOT.ball_holding_distance_m)
+    reach = ROBOT.ball_holding_distance_m + ROBOT.flipper_length_m
+    block = BallAvoidance(params, clearance, ROBOT.ball_holding_distance_m, reach)
     ball = _State((0.0, 0.0), (1.0, 0.0))
     beside = _State((0.2, 0.6), (0.0, -1.0), theta=-math.pi / 2)  # closing on it sideways
     a_in = np.array([0.0, -2.0])
@@ -491,8 +492,15 @@ def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
         block.ready = False
         block(_State((x, 0.0), (0.0, 0.0), theta=math.pi - 1.5), ball, a_in, 0.04, (1.0, 0.0))
         assert block.ready is ready, x
+    # Just outside the flipper tips' reach, turned 0.3 rad away (the ball would hit a tip):
+    # not ready; facing it within a few centimetres of its axis: ready.
+    for off, ready in ((0.3, False), (0.05, True)):
+        block.ready = False
+        block(_State((reach + 0.05, 0.0), (0.0, 0.0), theta=math.pi - off), ball, a_in, 0.04,
+              (1.0, 0.0))
+        assert block.ready is ready, off
     with pytest.raises(ValueError, match="clearance_m"):
-        BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m)
+        BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m, reach)
 
 
 def test_dribbling_and_interception_forms() -> None:

@@ -40,6 +40,8 @@ from primitives.intercept_planning import (
     earliest_rendezvous,
     plan_approach,
     profile_position,
+    seat_acceleration,
+    turn_time,
 )
 from primitives.interception import (
     BallModel,
@@ -957,6 +959,63 @@ def test_closing_waits_before_the_flipper_tips_until_the_ball_is_on_the_axis() -
     assert abs(offset_wait) <= params.planning.align_lateral_tol_m
     assert abs(offset_loose) > params.planning.align_lateral_tol_m
     assert t_wait > t_loose
+
+
+def test_closing_closes_on_a_ball_already_within_the_flipper_tips() -> None:
+    """A ball that rolled past the tips' reach 2.5 cm off the axis (beyond the alignment
+    tolerance, so never "aligned") is closed on, not held at the wait's stop behind the tips."""
+    params = PARAMS_PRODUCT
+    assert 0.025 > params.planning.align_lateral_tol_m
+    ic = Interceptor(params, LIM, mode="planned")
+    ic._mode = InterceptionMode.CLOSING
+    robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    ball = BallState(p=[params.flipper_reach_m - 0.05, 0.025], v=[0.0, 0.0])
+    cmd = ic.step(robot, ball, T)
+    assert cmd.mode is InterceptionMode.CLOSING
+    assert cmd.a[0] > 0.5  # m/s², towards the ball
+
+
+def test_seat_law_brings_a_ball_ahead_of_the_face_onto_it_gently() -> None:
+    """In the hold, a ball between the flippers 7 cm short of the face (it bounced off it) is
+    brought onto the face, never faster than seat_speed_m_s relative to it, within 1 s."""
+    pl, dt = PlanningParams(), 1e-3
+    gap, rate, fastest, t = R_F + 0.07, 0.0, 0.0, 0.0
+    while gap > R_F + 1e-3 and t < 2.0:
+        rate += seat_acceleration(gap, rate, R_F, pl) * dt
+        gap += rate * dt
+        fastest, t = max(fastest, -rate), t + dt
+    assert t < 1.0
+    assert fastest <= pl.seat_speed_m_s + 1e-6
+    assert seat_acceleration(R_F, 0.0, R_F, pl) == 0.0  # on the face: nothing to close
+
+
+def test_planned_hold_seats_a_rolling_ball_short_of_the_face() -> None:
+    """Robot and ball rolling together, the ball 7 cm short of the face: the hold speeds the
+    robot up towards the ball (relative to it) instead of braking; a ball at the face is braked
+    with."""
+    for gap, seats in ((R_F + 0.07, True), (R_F + 0.005, False)):
+        ic = Interceptor(PARAMS_PRODUCT, LIM, mode="planned")
+        ic._mode = InterceptionMode.BRAKING
+        robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.5, 0.0], omega=0.0)
+        ball = BallState(p=[gap, 0.0], v=[0.5, 0.0],
+                         a=ball_acceleration([0.5, 0.0], PARAMS_PRODUCT.ball))
+        cmd = ic.step(robot, ball, T)
+        assert bool(cmd.a[0] > ball.a[0] + 0.5) is seats, gap  # m/s² relative, towards it
+
+
+@pytest.mark.parametrize("delta, omega", [(math.pi, 0.0), (1.0, 2.0), (0.2, 3.0), (1.0, -2.0),
+                                          (-2.0, 1.0), (3.0, 0.5)])
+def test_turn_time_is_the_bang_bang_of_the_heading(delta, omega) -> None:
+    """The time-optimal feedback of a double integrator (full α against the switching curve,
+    α = 2.2 rad/s², |ω| ≤ 2.5 rad/s) brings the heading to rest on the target in turn_time."""
+    alpha, omega_max, dt = 2.2, 2.5, 1e-4
+    x, w, t = 0.0, omega, 0.0
+    while abs(x - delta) > 2e-3 or abs(w) > 0.02:
+        switch = (x - delta) + w * abs(w) / (2.0 * alpha)
+        w = float(np.clip(w - math.copysign(alpha, switch) * dt, -omega_max, omega_max))
+        x, t = x + w * dt, t + dt
+        assert t < 10.0
+    assert t == pytest.approx(turn_time(delta, omega, alpha, omega_max), rel=0.02, abs=0.01)
 
 
 def test_bound_along_a_given_ball_path() -> None:

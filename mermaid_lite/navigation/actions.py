@@ -294,7 +294,8 @@ class InterceptBall(PrimitiveAction):
         self.ball_avoidance = BallAvoidance(
             AvoidanceParams.for_robot(robot, safety_margin_m=BALL_MARGIN_M),
             clearance_m=robot.body_radius_m + robot.ball_radius_m + BALL_MARGIN_M,
-            holding_distance_m=self.params.holding_distance_m)
+            holding_distance_m=self.params.holding_distance_m,
+            reach_m=self.params.flipper_reach_m)
         self.interceptor = Interceptor(self.params, WheelLimits.from_robot(robot),
                                        mode=params.mode,
                                        avoid=self.ball_avoidance if params.mode == "planned"
