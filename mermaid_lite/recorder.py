@@ -124,6 +124,7 @@ def run_recorder(address: RunAddress, out_dir: Path, *, viewer: bool = False,
                            ("percept", Percept)):
             process.subscribe(keys.run(f"robot/*/*/{name}"), kind)
         process.announce()
+        log(NODE_ID, f"recording run {address.run_id} into {out_dir}")
         outcome = recorder.run()
         recorder.write(out_dir)
         sink.close()

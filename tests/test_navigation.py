@@ -5,13 +5,15 @@ import pytest
 
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import BallEstimate, ObstacleEstimate, RosterEntry
-from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold,
-                                             InterceptBall, Status, TrackObject)
+from mermaid_lite.navigation.actions import (GOAL_MARGIN_FLOOR_M, AvoidObstacles, DribbleBall,
+                                             GoToPosture, Hold, InterceptBall, Status,
+                                             TrackObject, margin_for_goal)
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
 from mermaid_lite.scenario import AvoidanceSpec, Goal, InterceptParams, StabilizeParams, TrackParams
 from plant import drive
+from primitives.avoidance import AvoidanceParams
 from primitives.kinematics import discrete_position_step, wrap_angle
 
 
@@ -168,6 +170,23 @@ def test_a_lost_ball_is_followed_while_it_would_be_out_of_sight(camera_range_m, 
     later = Beliefs(t=4.0, pose=np.zeros(3), velocity=np.zeros(3))
     assert InterceptBall.MEMORY_S < later.t
     assert (action.step(later, 0.04).primitive != "no ball") == looks_on
+
+
+def test_a_moving_goal_next_to_an_obstacle_shrinks_the_safety_margin_to_what_it_leaves() -> None:
+    """A ball at rest against an obstacle: the robot's centre meets it where its body disc
+    clears the obstacle by 6.5 cm, inside the 10 cm margin, which shrinks to that (never below
+    the floor); a goal clear of every obstacle by more than the margin leaves it as it is."""
+    robot = RobotConfig()
+    params = AvoidanceParams.for_robot(robot, safety_margin_m=0.1)
+    obstacle = ObstacleEstimate(position=(0.96, 0.0), velocity=(0.0, 0.0), radius=0.25)
+    clear = 0.96 - 0.3 - 0.25 - robot.body_radius_m
+    assert 0.0 < clear < 0.1
+    near = margin_for_goal(params, np.array([0.3, 0.0]), [obstacle])
+    assert near.safety_margin_m == pytest.approx(clear)
+    assert margin_for_goal(params, np.array([0.5, 0.0]), [obstacle]).safety_margin_m \
+        == GOAL_MARGIN_FLOOR_M
+    assert margin_for_goal(params, np.array([-1.0, 0.0]), [obstacle]) is params
+    assert margin_for_goal(params, np.array([0.3, 0.0]), []) is params
 
 
 def test_closing_in_the_avoider_ignores_an_obstacle_beyond_the_ball() -> None:

@@ -145,6 +145,8 @@ def test_no_process_survives_when_the_launcher_is_stopped(tmp_path, how):
         wait_for(lambda: (out / "logs" / "world.log").exists() and
                  "waiting for robot" in (out / "logs" / "world.log").read_text(), 60,
                  "the world to be up")
+        wait_for(lambda: "recording run" in (out / "logs" / "recorder.log").read_text(), 60,
+                 "the recorder to record")
         launcher.send_signal(getattr(signal, how))
         launcher.wait(timeout=60)
     finally:
