@@ -129,16 +129,17 @@ def profile_position(v0: ArrayLike, v_peak: ArrayLike, s: ArrayLike, A: ArrayLik
         *(np.asarray(x, dtype=np.float64) for x in (v0, v_peak, s, A, capped, T, v1, tau)))
     a = s_ * A_
     safe = np.where(np.abs(a) > _TINY, a, 1.0)
-    t1 = np.where(np.abs(a) > _TINY, np.clip((vp - v0_) / safe, 0.0, T_), T_)
-    t2 = np.where(cap > 0.5, np.clip(T_ - (vp - v1_) / safe, t1, T_), t1)
-    ta = np.minimum(t, t1)
-    x = v0_ * ta + 0.5 * a * ta * ta
-    x1 = v0_ * t1 + 0.5 * a * t1 * t1
-    tc = np.clip(t - t1, 0.0, t2 - t1)
-    x = np.where(t > t1, x1 + vp * tc, x)
-    td = np.clip(t - t2, 0.0, None)
-    x2 = x1 + vp * (t2 - t1)
-    return np.asarray(np.where(t > t2, x2 + vp * td - 0.5 * a * td * td, x))
+    with np.errstate(invalid="ignore"):  # an infeasible profile (A = inf) gives NaN, unused
+        t1 = np.where(np.abs(a) > _TINY, np.clip((vp - v0_) / safe, 0.0, T_), T_)
+        t2 = np.where(cap > 0.5, np.clip(T_ - (vp - v1_) / safe, t1, T_), t1)
+        ta = np.minimum(t, t1)
+        x = v0_ * ta + 0.5 * a * ta * ta
+        x1 = v0_ * t1 + 0.5 * a * t1 * t1
+        tc = np.clip(t - t1, 0.0, t2 - t1)
+        x = np.where(t > t1, x1 + vp * tc, x)
+        td = np.clip(t - t2, 0.0, None)
+        x2 = x1 + vp * (t2 - t1)
+        return np.asarray(np.where(t > t2, x2 + vp * td - 0.5 * a * td * td, x))
 
 
 # ------------------------------------------------------------------------------------------
