@@ -1357,7 +1357,8 @@ def test_planned_mode_gains_possession_near_the_bound(possession_batches, capsys
     assert float(ratios.min()) >= 1.0
     # 2.03 when the model let any ball between the flippers' angle in (no tips): the wait for
     # the axis before the tips (CLOSING) costs about 0.5 s per capture and saves the ball.
-    assert float(np.median(ratios)) < 2.8
+    # 2.46 before the side choice counted the turn and the hold seated the ball; 2.35 now.
+    assert float(np.median(ratios)) < 2.42
     assert float(np.median(ratios)) < float(np.median(figures["ipng"][1])) - 0.1
     assert figures["planned"][0] >= figures["ipng"][0]
     assert all(run.peak_wheel_ratio <= 1.0 + 1e-9 for _, run, _ in planned)  # within limits
