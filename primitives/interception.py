@@ -1139,6 +1139,7 @@ class Interceptor:
         self.planned = mode == "planned"
         self.avoid = avoid
         self._alpha_limit = limits.angular_accel_for_share(params.angular_share)
+        self._shaped_alpha = _SHAPER_SHARE * self._alpha_limit  # the bearing shaper's |α|
         self.initialise()
 
     def initialise(self) -> None:
@@ -1240,7 +1241,7 @@ class Interceptor:
         a_lim = self._alpha_limit
         rate = min(prm.bearing_rate_limit_rad_s, coupling / max(speed, _TINY))
         shaped, self._bearing = shape_bearing(
-            self._bearing, robot.theta, robot.omega, ref, _SHAPER_SHARE * a_lim,
+            self._bearing, robot.theta, robot.omega, ref, self._shaped_alpha,
             rate, prm.bearing_gain_rad_s, T)
         alpha, self._orientation = orientation_torque(
             self._orientation, robot.theta, shaped, T, prm.orientation)
@@ -1501,7 +1502,7 @@ class Interceptor:
         """The time to contact from side d (unit, from the ball): the plan's, or the turn to
         face the ball from there, ∠(-d), if that takes longer (the plan leaves the turn out)."""
         turn = turn_time(wrap_angle(math.atan2(-d[1], -d[0]) - robot.theta), robot.omega,
-                         _SHAPER_SHARE * self._alpha_limit, self.params.bearing_rate_limit_rad_s)
+                         self._shaped_alpha, self.params.bearing_rate_limit_rad_s)
         return max(plan.t_total, turn)
 
     def _approach_direction(self, robot: RobotState, ball: BallState, gap: float) -> Vector:
