@@ -7,7 +7,7 @@ from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import BallEstimate, ObstacleEstimate, RosterEntry
 from mermaid_lite.navigation.actions import (GOAL_MARGIN_FLOOR_M, AvoidObstacles, DribbleBall,
                                              GoToPosture, Hold, InterceptBall, Status,
-                                             TrackObject, margin_for_goal)
+                                             TrackObject, obstacles_for_goal)
 from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
@@ -172,21 +172,24 @@ def test_a_lost_ball_is_followed_while_it_would_be_out_of_sight(camera_range_m, 
     assert (action.step(later, 0.04).primitive != "no ball") == looks_on
 
 
-def test_a_moving_goal_next_to_an_obstacle_shrinks_the_safety_margin_to_what_it_leaves() -> None:
+def test_a_moving_goal_next_to_an_obstacle_shrinks_that_obstacle_to_what_the_goal_leaves() -> None:
     """A ball at rest against an obstacle: the robot's centre meets it where its body disc
-    clears the obstacle by 6.5 cm, inside the 10 cm margin, which shrinks to that (never below
-    the floor); a goal clear of every obstacle by more than the margin leaves it as it is."""
+    clears the obstacle by 6.5 cm, inside the 10 cm margin: that obstacle shrinks by the
+    difference (never leaving less than the floor), so the grown disc just reaches the goal;
+    an obstacle clear of the goal by more than the margin keeps its size."""
     robot = RobotConfig()
     params = AvoidanceParams.for_robot(robot, safety_margin_m=0.1)
-    obstacle = ObstacleEstimate(position=(0.96, 0.0), velocity=(0.0, 0.0), radius=0.25)
+    near = ObstacleEstimate(position=(0.96, 0.0), velocity=(0.0, 0.0), radius=0.25)
+    far = ObstacleEstimate(position=(-2.0, 1.0), velocity=(0.3, 0.0), radius=0.25)
     clear = 0.96 - 0.3 - 0.25 - robot.body_radius_m
     assert 0.0 < clear < 0.1
-    near = margin_for_goal(params, np.array([0.3, 0.0]), [obstacle])
-    assert near.safety_margin_m == pytest.approx(clear)
-    assert margin_for_goal(params, np.array([0.5, 0.0]), [obstacle]).safety_margin_m \
-        == GOAL_MARGIN_FLOOR_M
-    assert margin_for_goal(params, np.array([-1.0, 0.0]), [obstacle]) is params
-    assert margin_for_goal(params, np.array([0.3, 0.0]), []) is params
+    (p_near, v_near, r_near), (p_far, v_far, r_far) = obstacles_for_goal(
+        [near, far], np.array([0.3, 0.0]), params)
+    assert r_near == pytest.approx(0.25 - (0.1 - clear))
+    assert r_near + robot.body_radius_m + 0.1 == pytest.approx(0.96 - 0.3)  # reaches the goal
+    assert (p_far, v_far, r_far) == ((-2.0, 1.0), (0.3, 0.0), 0.25)
+    (_, _, r_inside), = obstacles_for_goal([near], np.array([0.5, 0.0]), params)
+    assert r_inside == pytest.approx(0.25 - (0.1 - GOAL_MARGIN_FLOOR_M))
 
 
 def test_closing_in_the_avoider_ignores_an_obstacle_beyond_the_ball() -> None:

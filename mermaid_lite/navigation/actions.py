@@ -14,7 +14,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 from collections.abc import Sequence
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.scenario import (AvoidanceSpec, Goal, InterceptParams, StabilizeParams,
                                    TrackParams)
 from primitives import avoidance, potential_fields
-from primitives.avoidance import AvoidanceParams, BallAvoidance, ObstacleLike
+from primitives.avoidance import AvoidanceParams, BallAvoidance, ObstacleInput, ObstacleLike
 from primitives.potential_fields import PotentialFieldParams
 from primitives.interception import (BallState, InterceptionMode, InterceptionParams,
                                      Interceptor, RobotState, ball_acceleration, predict_ball)
@@ -193,22 +193,27 @@ def avoider_for(method: str, robot: RobotConfig, safety_margin_m: float, *,
                                                     **motion)
 
 
-GOAL_MARGIN_FLOOR_M = 0.02  # m: the least safety margin a moving goal may shrink it to
-P = TypeVar("P", AvoidanceParams, PotentialFieldParams)
+GOAL_MARGIN_FLOOR_M = 0.02  # m: the least safety margin a moving goal may leave an obstacle
 
 
-def margin_for_goal(params: P, goal: np.ndarray, obstacles: Sequence[ObstacleLike]) -> P:
-    """`params` with the safety margin shrunk to what a moving goal leaves (its body disc's
-    clearance to the nearest obstacle, down to GOAL_MARGIN_FLOOR_M): where the robot's centre
-    meets a ball at rest next to an obstacle may lie within the margin, and the avoider would
-    hold the robot short of the ball. The disc (chassis and flippers) is conservative there:
-    pushing the ball straight at the obstacle, the flipper tips stay 0.11 m off it."""
-    clear = min((float(np.hypot(*(np.asarray(o.position) - goal))) - o.radius
-                 - params.body_radius_m for o in obstacles), default=math.inf)
-    margin = max(GOAL_MARGIN_FLOOR_M, clear)
-    if margin >= params.safety_margin_m:
-        return params
-    return dataclasses.replace(params, safety_margin_m=margin)
+def obstacles_for_goal(obstacles: Sequence[ObstacleLike], goal: np.ndarray,
+                       params: AvoidanceParams | PotentialFieldParams
+                       ) -> tuple[ObstacleInput, ...]:
+    """The obstacles as (position, velocity, radius), each one that a moving goal lies within
+    the safety margin of shrunk so that the goal keeps what it leaves (the body disc's
+    clearance, down to GOAL_MARGIN_FLOOR_M): where the robot's centre meets a ball at rest next
+    to an obstacle may lie within the margin, and the avoider (which grows every obstacle by
+    body radius plus margin) would hold the robot short of the ball. The other obstacles keep
+    the full margin. The disc (chassis and flippers) is conservative there: pushing the ball
+    straight at the obstacle, the flipper tips stay 0.11 m off it."""
+    out: list[ObstacleInput] = []
+    for o in obstacles:
+        clear = (float(np.hypot(*(np.asarray(o.position, dtype=float) - goal))) - o.radius
+                 - params.body_radius_m)
+        cut = max(0.0, params.safety_margin_m - max(clear, GOAL_MARGIN_FLOOR_M))
+        out.append(((float(o.position[0]), float(o.position[1])),
+                    (float(o.velocity[0]), float(o.velocity[1])), max(0.0, o.radius - cut)))
+    return tuple(out)
 
 
 class AvoidObstacles(PrimitiveAction):
@@ -243,19 +248,19 @@ class AvoidObstacles(PrimitiveAction):
         v_world = beliefs.velocity[:2]
         v_robot = B(theta).T @ v_world
         goal = getattr(self.inner, "goal_position", lambda: None)()
-        params = self.params
+        obstacles: Sequence[ObstacleInput] = beliefs.obstacles
         if goal is not None and self.inner.goal_moves:
-            params = margin_for_goal(params, goal, beliefs.obstacles)
+            obstacles = obstacles_for_goal(obstacles, goal, self.params)
         linear = command.value[:2]
         if command.kind == "velocity":
             result = self.avoider.avoid_velocity(beliefs.position, B(theta) @ linear,
-                                                 beliefs.obstacles, params, goal=goal,
+                                                 obstacles, self.params, goal=goal,
                                                  v_world=v_world, T=period_s)
             linear = B(theta).T @ result.command_world
         else:
             a_world = world_acceleration(linear, theta, omega, v_robot)
             result = self.avoider.avoid_acceleration(beliefs.position, v_world, a_world,
-                                                     beliefs.obstacles, params, period_s,
+                                                     obstacles, self.params, period_s,
                                                      goal=goal)
             linear = robot_acceleration(result.command_world, theta, omega, v_robot)
         self.unreachable = result.unreachable and not self.inner.goal_moves
