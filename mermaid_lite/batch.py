@@ -24,6 +24,7 @@ from tqdm import tqdm
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
 from primitives.avoidance import AvoidanceParams
+from primitives.intercept_planning import segment_distance
 from primitives.interception import (BallState, InterceptionParams, RobotState,
                                      min_intercept_time, predict_ball)
 from primitives.kinematics import B
@@ -159,13 +160,6 @@ def shortest_path_length(start: np.ndarray, goal: np.ndarray, discs: list[tuple[
     return length
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance (m) from point p to the segment from a to b."""
-    ab = b - a
-    k = float(np.clip((p - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + k * ab)))
-
-
 def _obstacles_toml(obstacles: list[tuple[np.ndarray, np.ndarray, float]]) -> str:
     items = [f"{{position={_toml(p)}, velocity={_toml(v)}, radius={r:.3f}}}"
              for p, v, r in obstacles]
@@ -190,7 +184,7 @@ def _layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, keep_
             side = 1.0 if rng.uniform() < 0.5 else -1.0
             velocity = -side * speed * normal
             centre = centre + side * speed * rng.uniform(1.0, 2.5) * normal
-        if (min(_segment_distance(start, centre, centre + REACTION_S * velocity),
+        if (min(float(segment_distance(start, centre, centre + REACTION_S * velocity)),
                 np.linalg.norm(centre - goal)) < keep_clear + radius
                 or np.any(np.abs(centre) > FIELD_HALF)):  # scenarios start obstacles on the field
             continue

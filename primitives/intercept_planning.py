@@ -502,9 +502,9 @@ class KeepOut:
 
 
 def segment_distance(where: Array, a: Array, b: Array) -> Array:
-    """Distance (m) from positions (..., 2) to the segment a-b."""
+    """Distance (m) from positions (..., 2) to the segment a-b (a point if a = b)."""
     ab = b - a
-    k = np.clip(((where - a) @ ab) / float(ab @ ab), 0.0, 1.0)
+    k = np.clip(((where - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
     return np.asarray(np.hypot(*np.moveaxis(where - a - k[..., None] * ab, -1, 0)))
 
 
