@@ -1,0 +1,77 @@
+"""The time-optimal interception (`mermaid_lite.optimum`) against closed forms and the bound."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mermaid_lite.config import BallConfig, RobotConfig
+from mermaid_lite.experiments import SCENARIOS
+from mermaid_lite.optimum import Chassis, Optimum, time_optimal_interception
+from mermaid_lite.scenario import load_scenario
+from primitives.interception import BallState, InterceptionParams, RobotState, min_intercept_time
+from primitives.limits import WheelLimits
+
+ROBOT = RobotConfig()
+LIM = WheelLimits.from_robot(ROBOT)
+PARAMS = InterceptionParams.from_config(ROBOT, BallConfig())
+BALL_AHEAD = np.array([2.0, 0.0])  # at rest, 2 m ahead of a robot at the origin
+
+
+@pytest.fixture(scope="module")
+def chassis() -> Chassis:
+    return Chassis.of_world(load_scenario(SCENARIOS / "intercept_table4.toml"))
+
+
+def _to_ball_at_rest(theta: float, chassis: Chassis) -> Optimum:
+    return time_optimal_interception(np.zeros(2), theta, np.zeros(2), BALL_AHEAD, np.zeros(2),
+                                     LIM, chassis, PARAMS, t_guess=2.0)
+
+
+def test_the_chassis_is_the_worlds(chassis) -> None:
+    assert chassis.mass_kg == pytest.approx(ROBOT.mass_kg)
+    assert 0.1 < chassis.yaw_inertia_kg_m2 < 2.0  # 22.8 kg within the 0.25 m body
+    assert chassis.torque_nm == ROBOT.max_wheel_torque_nm
+
+
+def test_a_ball_ahead_is_met_no_later_than_bang_bang_along_the_axis_nor_before_the_bound(
+        chassis) -> None:
+    """Facing a ball at rest: accelerating and braking along the robot's x axis at the wheels'
+    limit there (r α^a_MAX / max |J_i1|, 2.54 m/s²; the torque allows 2.98) is feasible, so the
+    optimum is no later; the bound (best case in every direction) is no later than it."""
+    opt = _to_ball_at_rest(0.0, chassis)
+    a_x = LIM.r_m * LIM.alpha_max_rad_s2 / float(np.max(np.abs(LIM.J[:, 0])))
+    along_axis = 2.0 * math.sqrt((BALL_AHEAD[0] - PARAMS.d_i_m) / a_x)
+    bound = min_intercept_time(RobotState(p=np.zeros(2), theta=0.0, v=np.zeros(2), omega=0.0),
+                               BallState(p=BALL_AHEAD, v=np.zeros(2)), LIM, PARAMS)
+    assert bound - 0.02 <= opt.t_s <= along_axis + 0.01
+    head = np.array([math.cos(opt.headings[-1]), math.sin(opt.headings[-1])])
+    assert np.hypot(*(opt.positions[-1] + PARAMS.d_i_m * head - BALL_AHEAD)) <= 0.031
+    assert np.hypot(*opt.velocities[-1]) <= 0.101
+
+
+def test_turning_to_face_the_ball_costs_time(chassis) -> None:
+    """Facing away, the robot must turn through π on the way: later than facing the ball, but
+    no later than turning first, in place at the wheels' acceleration limit (r α^a_MAX / L),
+    and going after."""
+    facing, away = _to_ball_at_rest(0.0, chassis), _to_ball_at_rest(math.pi, chassis)
+    alpha = LIM.r_m * LIM.alpha_max_rad_s2 / float(LIM.J[0, 2])
+    assert facing.t_s + 0.05 < away.t_s <= facing.t_s + 2.0 * math.sqrt(math.pi / alpha)
+    to_ball = BALL_AHEAD - away.positions[-1]
+    off = math.remainder(away.headings[-1] - math.atan2(to_ball[1], to_ball[0]), 2 * math.pi)
+    assert abs(off) <= math.asin(PARAMS.position_tol_m / PARAMS.d_i_m) + 1e-3
+
+
+def test_the_motor_torque_limits_the_acceleration(chassis) -> None:
+    """A quarter of the torque: the force binds, not the wheels' acceleration limit; with every
+    wheel's rim force τ / r in the same direction (more than three wheels 120° apart can give)
+    |a| ≤ 3 τ / (r m), and the time is no less than bang-bang at that."""
+    weak = dataclasses.replace(chassis, torque_nm=chassis.torque_nm / 4)
+    opt = _to_ball_at_rest(0.0, weak)
+    a_force = 3.0 * weak.torque_nm / LIM.r_m / chassis.mass_kg  # best direction, all 3 wheels
+    gap = BALL_AHEAD[0] - PARAMS.d_i_m - PARAMS.position_tol_m
+    assert opt.t_s >= 2.0 * math.sqrt(gap / a_force) - 0.01
+    assert opt.t_s > _to_ball_at_rest(0.0, chassis).t_s * 1.5
