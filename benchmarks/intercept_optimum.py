@@ -8,6 +8,7 @@ the batch's results.csv (one or more), each successful run's time to possession 
 With --csv, one row per case. About 10 s per case and solver process.
 
     .venv/bin/python benchmarks/intercept_optimum.py [--runs 200] [--results out/b/results.csv]
+        [--plot out/optimum.png]
 """
 
 from __future__ import annotations
@@ -72,6 +73,28 @@ def _print_ratios(label: str, values: list[float]) -> None:
           f"  p90 {np.percentile(v, 90):.2f}  min {v.min():.2f}  ({v.size})")
 
 
+def plot(series: dict[str, list[float]], path: Path) -> None:
+    """The ratios' cumulative distributions, one line each."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, values in series.items():
+        v = np.sort(values)
+        ax.step(v, np.arange(1, v.size + 1) / v.size, where="post", label=f"{label} ({v.size})")
+    ax.axvline(1.5, color="grey", linestyle=":", label="target 1.5")
+    ax.set_xlabel("ratio")
+    ax.set_ylabel("share of cases")
+    ax.set_xlim(0.8, 6.0)
+    ax.legend(loc="lower right")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=200, help="cases drawn (as the batch's --runs)")
@@ -79,6 +102,7 @@ def main() -> None:
     ap.add_argument("--results", type=Path, action="append", default=[],
                     help="a batch's results.csv (repeatable), for time / optimum")
     ap.add_argument("--csv", type=Path, help="write one row per case here")
+    ap.add_argument("--plot", type=Path, help="draw the ratios' distributions here (PNG)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="solver processes")
     args = ap.parse_args()
     achieved = _times(args.results)
@@ -94,12 +118,16 @@ def main() -> None:
             writer.writerows((*row, achieved.get(row[0], "")) for row in rows)
     print(f"{len(rows)} cases without a bounce (seed {args.seed})")
     found = [r for r in rows if math.isfinite(r[2]) and math.isfinite(r[3])]
-    _print_ratios("optimum / bound", [o / b for _, b, o, _ in found])
-    _print_ratios("optimum with flippers / bound", [f / b for _, b, _, f in found])
+    series = {"optimum / bound": [o / b for _, b, o, _ in found],
+              "optimum with flippers / bound": [f / b for _, b, _, f in found]}
     done = [(achieved[i], b, f) for i, b, _, f in found if i in achieved]
     if done:
-        _print_ratios("time / bound", [a / b for a, b, _ in done])
-        _print_ratios("time / optimum with flippers", [a / f for a, _, f in done])
+        series["time / bound"] = [a / b for a, b, _ in done]
+        series["time / optimum with flippers"] = [a / f for a, _, f in done]
+    for label, values in series.items():
+        _print_ratios(label, values)
+    if args.plot is not None:
+        plot(series, args.plot)
 
 
 if __name__ == "__main__":
