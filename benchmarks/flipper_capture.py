@@ -29,6 +29,7 @@ from actuators.driver import ActuatorDriver
 from mermaid_lite.config import BallConfig, FieldConfig, NoiseConfig, RobotConfig, TimingConfig
 from mermaid_lite.messages import Command, Truth
 from mermaid_lite.scenario import BallStart, InterceptParams, RobotStart
+from primitives.kinematics import B
 from world.sim import RobotEntry, World
 
 SPEEDS_M_S = (0.05, 0.1, 0.2, 0.3, 0.5)
@@ -56,9 +57,7 @@ def ball_in_robot_frame(truth: Truth) -> np.ndarray:
     robot, ball = truth.robots[0], truth.ball
     assert ball is not None
     x, y, theta = robot.pose
-    dx, dy = ball.position[0] - x, ball.position[1] - y
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([c * dx + s * dy, -s * dx + c * dy])
+    return np.asarray(B(theta).T @ (np.array(ball.position) - np.array([x, y])))
 
 
 def capture(speed_m_s: float, offset_m: float, ball: BallConfig) -> Capture | None:
@@ -67,7 +66,7 @@ def capture(speed_m_s: float, offset_m: float, ball: BallConfig) -> Capture | No
     world = World(FieldConfig(), ball, [RobotEntry("blue", 1, robot, RobotStart(pose=(0, 0, 0)))],
                   BallStart(position=(BALL_AHEAD_M, offset_m)), [], NoiseConfig(), timing, seed=0)
     driver = ActuatorDriver(robot, timing.actuator_period_s, watchdog_s=math.inf)
-    approach_s = 2.0 * BALL_AHEAD_M / speed_m_s + 1.0
+    approach_s = 2.0 * BALL_AHEAD_M / speed_m_s + 1.0  # ample: the ball is touched well before
     touched = carried = stopped_at = None
     while stopped_at is None or world.t < stopped_at + SETTLE_S:
         truth = world.truth()
