@@ -109,12 +109,23 @@ class Pose(Message, frozen=True, kw_only=True):
     sigma: Vec3  # standard deviations of pose
 
 
+class BallRelative(msgspec.Struct, frozen=True, kw_only=True):
+    """The ball relative to the robot, from the detections in the robot's odometry frame:
+    the localisation's error is not in it (perception/relative.py)."""
+
+    offset: Vec2  # ball centre minus the robot's estimated centre, world axes, m
+    velocity: Vec2  # over the ground, world axes, m/s
+    acceleration: Vec2  # world axes, m/s^2
+    sigma: F  # offset standard deviation, m
+
+
 class BallEstimate(msgspec.Struct, frozen=True, kw_only=True):
     position: Vec2  # world frame, m
     velocity: Vec2  # world frame, m/s
     acceleration: Vec2  # world frame, m/s^2 (rolling friction of (4.2) while moving)
     sigma: F  # position standard deviation, m
     age_s: F  # time since the last detection
+    relative: BallRelative | None = None  # the same ball relative to the robot, if seen
 
 
 class ObstacleEstimate(msgspec.Struct, frozen=True, kw_only=True):

@@ -89,6 +89,7 @@ CONTACT_SIGMA_M_S = 0.02  # m/s: odometry's velocity error (~7 mm/s) plus the co
 FACE_SIGMA_M = 0.003  # m: where the ball's centre sits against the face (compliance, geometry)
 LOCALISATION_CORRELATION_S = 0.25  # s: the pose error's correlation time (0.44 after 0.2 s)
 TOUCH_SIGMAS = 2.0  # a ball estimated within this many sigma ahead of the face touches it
+MAX_DROPPED = 2  # detections beyond the gate dropped in a row as outliers (`update`)
 INIT_FRAMES = 8  # a new ball's velocity is decided within this many detections (0.32 s)
 INIT_GATE = 13.8  # chi-square, 2 dof, 99.9 %: a new ball's fitted velocity is real motion
 
@@ -255,14 +256,21 @@ class BallEstimator:
         self._suspect: _Frame | None = None  # a detection off the face, not yet confirmed
         # A new ball's first detections (t, z, R), while its velocity is being decided.
         self._initial: list[tuple[float, Array, Array, Array]] | None = None
-        self.kicks = 0  # detections explained as kicks or bounces (a diagnostic)
+        self.kicks = 0  # detections explained as kicks or bounces
+        self.outliers = 0  # detections dropped as outliers (`update`'s kick_allowed)
+        self._dropped = 0  # of them in a row
 
     def update(self, detection_robot_frame: Array | None, robot_pose: Array,
-               robot_pose_sigma: Array, t: float, robot_velocity: Array | None = None) -> None:
+               robot_pose_sigma: Array, t: float, robot_velocity: Array | None = None,
+               kick_allowed: bool | None = None) -> None:
         """Fold in one camera frame (detection None: the ball was not seen).
 
         `robot_velocity` (vx, vy world, omega) with the robot's geometry enables the held-ball
-        model for a detection against the front face.
+        model for a detection against the front face. `kick_allowed`: whether another
+        estimator of the same ball found a kick or bounce in this frame; if not, a detection
+        beyond the gate is an outlier, dropped (up to MAX_DROPPED in a row: then the ball did
+        move), and any other waits for the next detection to confirm it, as at the face
+        (None: the gate alone decides).
         """
         if detection_robot_frame is None or t <= self._t:
             return  # nothing seen, or a frame older than the state
@@ -282,7 +290,7 @@ class BallEstimator:
         if t - self._t > LOST_AFTER_S:  # a new ball: track initiation (module docstring)
             self._initial = [initial]
             self._frames = []
-            self._held, self._suspect = False, None
+            self._held, self._suspect, self._dropped = False, None, 0
             self._initiate()
             return
         if self._initial is not None:
@@ -292,13 +300,18 @@ class BallEstimator:
         latest = _Frame(t, z, R, prior_t=self._t, prior_x=self._x, prior_P=self._P,
                         contact=contact)
         if self._outside_gate(latest):
-            if self._held and self._suspect is None:
-                self._suspect = latest  # a ball at the face: wait for the next detection
-                return
-            if self._suspect is not None:  # confirmed: the ball did leave the face
+            if self._suspect is not None:  # confirmed: the ball did leave the face, or move
                 self._fold(self._suspect)
                 latest = replace(latest, prior_t=self._t, prior_x=self._x, prior_P=self._P)
+            elif kick_allowed is False and self._dropped < MAX_DROPPED:
+                self._dropped += 1
+                self.outliers += 1
+                return
+            elif self._held or kick_allowed is not None:
+                self._suspect = latest  # at the face, or a kick: wait for the next detection
+                return
         self._suspect = None  # folded in, or an outlier the next detection contradicted
+        self._dropped = 0
         self._fold(latest)
         self._held = contact is not None
 

@@ -6,10 +6,12 @@ from typing import Any
 
 import numpy as np
 
-from mermaid_lite.messages import BallEstimate, Camera, ObstacleEstimate, Percept, Pose
+from mermaid_lite.messages import (BallEstimate, BallRelative, Camera, ObstacleEstimate,
+                                   Percept, Pose)
 from mermaid_lite.node import Output, RobotNode
 from perception.ball import BallEstimator
 from perception.obstacles import ObstacleTracker
+from perception.relative import RelativeBall
 
 
 class PerceptionNode(RobotNode):
@@ -20,6 +22,7 @@ class PerceptionNode(RobotNode):
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
         self.ball = BallEstimator(self.info.ball, self.info.noise, self.robot)
+        self.relative = RelativeBall(self.info.ball, self.info.noise, self.robot)
         self.obstacles = ObstacleTracker(self.info.noise)
         self._frames: list[Camera] = []
         self._pose: Pose | None = None
@@ -42,17 +45,24 @@ class PerceptionNode(RobotNode):
         robot_velocity = np.array(pose.velocity)
         for frame in self._frames:
             detection = np.array(frame.ball[0]) if frame.ball else None
+            kicks = self.ball.kicks
             self.ball.update(detection, robot_pose, robot_sigma, frame.t, robot_velocity)
+            self.relative.update(detection, frame.t, robot_pose, robot_velocity,
+                                 kicked=self.ball.kicks > kicks)
             self.obstacles.update([(np.array(o.position), o.radius) for o in frame.obstacles],
                                   robot_pose, robot_sigma, frame.t)
         self._frames.clear()
         ball = self.ball.estimate(pose.t)
+        relative = self.relative.estimate(pose.t, robot_pose, robot_velocity)
         return [("percept", Percept(
             tick=pose.tick, t=pose.t,
             ball=None if ball is None else BallEstimate(
                 position=_pair(ball.position), velocity=_pair(ball.velocity),
                 acceleration=_pair(ball.acceleration), sigma=float(ball.sigma),
-                age_s=float(ball.age_s)),
+                age_s=float(ball.age_s),
+                relative=None if relative is None else BallRelative(
+                    offset=_pair(relative.offset), velocity=_pair(relative.velocity),
+                    acceleration=_pair(relative.acceleration), sigma=float(relative.sigma))),
             obstacles=[ObstacleEstimate(position=_pair(o.position), velocity=_pair(o.velocity),
                                         radius=float(o.radius))
                        for o in self.obstacles.estimate(pose.t)],

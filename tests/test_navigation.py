@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
-from mermaid_lite.messages import BallEstimate, ObstacleEstimate, RosterEntry
+from mermaid_lite.messages import BallEstimate, BallRelative, ObstacleEstimate, RosterEntry
 from mermaid_lite.navigation.actions import (GOAL_MARGIN_FLOOR_M, AvoidObstacles, DribbleBall,
                                              GoToPosture, Hold, InterceptBall, Status,
                                              TrackObject, obstacles_for_goal)
@@ -218,3 +218,26 @@ def test_closing_in_the_avoider_ignores_an_obstacle_beyond_the_ball() -> None:
                                        [0.6 - robot.ball_holding_distance_m, 0.0], atol=1e-9)
             assert action.status() is Status.RUNNING
     assert avoiding == {True: False, False: True}
+
+
+def test_intercepting_the_ball_is_placed_by_its_offset_from_the_robot() -> None:
+    """Near the robot the ball is where the robot sees it: its own estimated position plus the
+    relative estimate's offset (the world-frame position, 5 cm off, carries the localisation's
+    error), and the interception point moves with it; beyond RELATIVE_FAR_M the world-frame
+    estimate is kept."""
+    def point(distance: float, relative: bool) -> float:
+        action = InterceptBall(InterceptParams(mode="planned"), RobotConfig(), BallConfig(),
+                               FieldConfig())
+        offset = BallRelative(offset=(distance, 0.0), velocity=(0.0, 0.0),
+                              acceleration=(0.0, 0.0), sigma=0.003)
+        ball = BallEstimate(position=(0.55 + distance, 0.0), velocity=(0.0, 0.0),
+                            acceleration=(0.0, 0.0), sigma=0.01, age_s=0.0,
+                            relative=offset if relative else None)
+        beliefs = Beliefs(t=0.0, pose=np.array([0.5, 0.0, 0.0]), velocity=np.zeros(3),
+                          ball=ball)
+        action.initialise(beliefs)
+        return action.step(beliefs, 0.04).markers["interception point"][0]
+
+    assert point(0.6, False) - point(0.6, True) == pytest.approx(0.05, abs=1e-9)
+    assert InterceptBall.RELATIVE_FAR_M < 1.5
+    assert point(1.5, False) == point(1.5, True)

@@ -295,6 +295,11 @@ class InterceptBall(PrimitiveAction):
     "planned" also predicts the ball's bounces off the field's walls and the static obstacles
     perceived (not in the thesis).
 
+    The ball is perception's relative estimate (its offset from the robot, without the
+    localisation's error) within RELATIVE_NEAR_M of the robot, the world-frame one beyond
+    RELATIVE_FAR_M, blended linearly in between: near the ball a centimetre decides whether it
+    meets the face or a flipper tip; farther out the world frame's prompter kicks count more.
+
     When perception loses the ball the last estimate is carried on with the ball model (4.1,
     with the field's walls) for `MEMORY_S`, and for as long as the ball it predicts lies beyond
     the camera's range (the robot could not see it there, so it goes to look); with none at all
@@ -308,6 +313,8 @@ class InterceptBall(PrimitiveAction):
     name = "intercept_ball"
     goal_moves = True
     MEMORY_S = 3.0
+    RELATIVE_NEAR_M = 0.8  # m, robot centre to ball: the relative estimate alone within this
+    RELATIVE_FAR_M = 1.2  # m: the world-frame estimate alone beyond this
 
     def __init__(self, params: InterceptParams, robot: RobotConfig, ball: BallConfig,
                  field: FieldConfig | None = None, camera_range_m: float = math.inf) -> None:
@@ -340,9 +347,18 @@ class InterceptBall(PrimitiveAction):
     def _ball(self, beliefs: Beliefs) -> BallState | None:
         """The ball now: perceived, or predicted from the last estimate."""
         if beliefs.ball is not None:
-            ball = beliefs.ball
+            ball, relative = beliefs.ball, beliefs.ball.relative
             state = BallState(p=np.array(ball.position), v=np.array(ball.velocity),
                               a=np.array(ball.acceleration))
+            if relative is not None:
+                offset = np.array(relative.offset)
+                share = float(np.clip(
+                    (self.RELATIVE_FAR_M - float(np.hypot(*offset)))
+                    / (self.RELATIVE_FAR_M - self.RELATIVE_NEAR_M), 0.0, 1.0))
+                state = BallState(
+                    p=state.p + share * (beliefs.position + offset - state.p),
+                    v=state.v + share * (np.array(relative.velocity) - state.v),
+                    a=state.a + share * (np.array(relative.acceleration) - state.a))
             self._last_seen = (beliefs.t, state)
             return state
         if self._last_seen is None:
