@@ -53,9 +53,8 @@ ODOMETRY_POSE_SIGMA = np.array([0.003, 0.003, 0.002])
 
 @dataclass(frozen=True)
 class BallOffset:
-    """The ball relative to the robot at `t`: offset and velocities in world axes."""
+    """The ball relative to the robot: offset and velocities in world axes."""
 
-    t: float
     offset: Array  # (2,) m, ball centre minus robot centre
     velocity: Array  # (2,) m/s, over the ground
     acceleration: Array  # (2,) m/s^2
@@ -84,7 +83,7 @@ class OdometryFrame:
             step = (t - self._t) * np.concatenate([self.to_world_axes().T @ mean[:2],
                                                    [mean[2]]])
             self.pose = self.pose + step
-        if self.pose is not None and t >= self._t:
+        if t >= self._t:
             self._t, self._velocity = t, velocity
             self._world_theta = float(world_pose[2])
 
@@ -106,6 +105,12 @@ class RelativeBall:
         self.frame = OdometryFrame()
         self._ball = BallEstimator(ball, noise, robot)
 
+    @property
+    def outliers(self) -> int:
+        """Detections dropped as outliers (beyond the gate, and no kick to the world-frame
+        estimate)."""
+        return self._ball.outliers
+
     def update(self, detection_robot_frame: Array | None, t: float, world_pose: Array,
                world_velocity: Array, kicked: bool) -> None:
         """Fold in one camera frame stamped t, the robot's pose and velocity at t given;
@@ -123,6 +128,6 @@ class RelativeBall:
         if ball is None or self.frame.pose is None:
             return None
         R = self.frame.to_world_axes()
-        return BallOffset(t=ball.t, offset=R @ (ball.position - self.frame.pose[:2]),
+        return BallOffset(offset=R @ (ball.position - self.frame.pose[:2]),
                           velocity=R @ ball.velocity, acceleration=R @ ball.acceleration,
                           sigma=ball.sigma)

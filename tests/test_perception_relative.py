@@ -122,7 +122,7 @@ def test_an_outlier_only_the_confident_estimate_sees_is_dropped() -> None:
         relative.update(detection, i * FRAME_S, pose, still, kicked=world.kicks > kicks)
     estimate = relative.estimate(39 * FRAME_S, pose, still)
     assert estimate is not None and world.kicks == 0
-    assert relative._ball.outliers == 1
+    assert relative.outliers == 1
     assert np.allclose(estimate.offset, [0.45, 0.0], atol=0.003)
     assert np.allclose(estimate.velocity, 0.0, atol=1e-3)
 
@@ -160,5 +160,5 @@ def test_a_kick_the_world_estimate_missed_is_followed_after_a_few_dropped_frames
         relative.update(np.array([0.6 + 1.5 * max(t - kick_at, 0.0), 0.0]), t, pose, still,
                         kicked=False)
     estimate = relative.estimate(t, pose, still)
-    assert estimate is not None and relative._ball.outliers == MAX_DROPPED
+    assert estimate is not None and relative.outliers == MAX_DROPPED
     assert estimate.velocity[0] == pytest.approx(1.5, abs=0.3)
