@@ -650,6 +650,9 @@ def in_capture_funnel(r: Vector, d: Vector, heading_error: float, r_f: float,
             and abs(heading_error) <= heading_tol)
 
 
+_CONTACT_SAMPLES = 17  # points of BallAvoidance's look ahead
+
+
 class _Moving(Protocol):
     """A body's position p (m) and velocity v (m/s), world frame (e.g. interception's states)."""
 
@@ -676,6 +679,11 @@ class BallAvoidance:
     funnel's angles widen by `hysteresis` so that noise does not toggle it. The ball's disc
     gets the radius that keeps its centre `clearance_m` from the robot's centre (params' body
     radius and margin included). Call it as the interceptor's `avoid` hook.
+
+    The avoider steps in only where the command, held, would bring the robot within
+    clearance_m of the ball within horizon_s (not in the thesis): its velocity cones reach to
+    any range, so they bent every approach that aimed near the ball's path from over a metre
+    out, which the interceptor's plans already keep clear of the ball.
     """
 
     params: AvoidanceParams
@@ -688,11 +696,14 @@ class BallAvoidance:
     turn_accel_rad_s2: float = 2.0
     min_closing_m_s: float = 0.3
     hysteresis: float = 1.5
+    horizon_s: float = 0.8
     ready: bool = False
 
     def __post_init__(self) -> None:
         if not self.clearance_m > self.params.body_radius_m + self.params.safety_margin_m:
             raise ValueError("clearance_m must exceed the body radius plus the safety margin")
+        if not (math.isfinite(self.horizon_s) and self.horizon_s > 0.0):
+            raise ValueError(f"horizon_s must be finite and > 0, got {self.horizon_s!r}")
 
     def __call__(self, robot: _Heading, ball: _Moving, a_world: Vector, T: float,
                  approach: Vector) -> Vector:
@@ -711,9 +722,18 @@ class BallAvoidance:
         scale = self.hysteresis if self.ready else 1.0
         self.ready = in_capture_funnel(r, d, wrap_angle(theta - bearing), self.holding_distance_m,
                                        scale * self.half_angle_rad, scale * facing + turnable)
+        if self.ready or not self._contact_ahead(r, rel, a_world):
+            return np.asarray(a_world, dtype=float)
         radius = self.clearance_m - self.params.body_radius_m - self.params.safety_margin_m
         seen = with_ball_as_obstacle([], b, bv, radius, self.ready)
         return np.asarray(avoid_acceleration(p, v, a_world, seen, self.params, T).command_world)
+
+    def _contact_ahead(self, r: Vector, rel: Vector, a_world: Vector) -> bool:
+        """Would the robot come within clearance_m of the ball within horizon_s, moving
+        relative to it at `rel` and accelerating at a_world (the ball's deceleration left out)?"""
+        tau = np.linspace(0.0, self.horizon_s, _CONTACT_SAMPLES)[:, None]
+        q = r + rel * tau + 0.5 * np.asarray(a_world, dtype=float) * tau * tau
+        return bool(np.min(np.hypot(q[:, 0], q[:, 1])) < self.clearance_m)
 
 
 def obstacles_from_estimates(estimates: Sequence[ObstacleLike]) -> list[Obstacle]:

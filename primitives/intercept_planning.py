@@ -361,7 +361,9 @@ class PlanningParams:
     direction_speed_m_s: below this ball speed the approach direction is kept (noise makes v̂
       meaningless); a ball never seen faster is approached from the robot's side.
     switch_bonus_s: hysteresis in the choice of target, in seconds of planned time.
-    side_switch_s: the same for the side a rolling ball is met from (ahead of it or behind).
+    side_switch_s: the same for the side a rolling ball is met from (ahead of it, obliquely
+      or behind).
+    oblique_side_rad: a rolling ball may also be met from d turned by ± this (0: not).
     chase_rest_s, chase_range_m: a rolling ball is caught up from behind only if it would come
       to rest by itself within chase_rest_s (pushed from behind, it cannot be stopped any
       sooner) and rolls away from a robot within chase_range_m of it.
@@ -396,6 +398,7 @@ class PlanningParams:
     direction_speed_m_s: float = 0.15
     switch_bonus_s: float = 0.1
     side_switch_s: float = 0.3
+    oblique_side_rad: float = math.pi / 4
     chase_rest_s: float = 10.0
     chase_range_m: float = 1.5
     obstacle_margin_m: float = 0.1
@@ -450,7 +453,7 @@ class PlanningParams:
         if math.hypot(self.side_ahead_m, self.side_offset_m) <= self.clearance_m:
             raise ValueError("the side targets must lie beyond clearance_m")
         for name in ("switch_bonus_s", "side_switch_s", "chase_rest_s", "chase_range_m",
-                     "obstacle_margin_m"):
+                     "obstacle_margin_m", "oblique_side_rad"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -459,6 +462,9 @@ BallPath = Callable[[Array], tuple[Array, Array]]
 """τ (any shape) -> (p_b(τ), ṗ_b(τ)) (shape + (2,)), m and m/s, world: the ball's prediction."""
 BallHeading = Callable[[Array], Array]
 """τ (any shape) -> the direction of the ball's roll then (shape + (2,), unit, world)."""
+HoldRun = Callable[[Array], Array]
+"""The ball's speed at contact (m/s, any shape) -> how far robot and ball roll on together until
+the hold has the ball (m)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -543,8 +549,8 @@ def _side_tail(limits: WheelLimits, d: Array, cap_a: float, cap_v: float, r_f: f
 def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: BallPath,
                   d: ArrayLike, limits: WheelLimits, cap_a: float, cap_v: float, r_f: float,
                   v_c: float, step_s: float, prm: PlanningParams, previous: str | None = None,
-                  keep_out: KeepOut | None = None, ball_heading: BallHeading | None = None
-                  ) -> ApproachPlan:
+                  keep_out: KeepOut | None = None, ball_heading: BallHeading | None = None,
+                  hold_run: HoldRun | None = None) -> ApproachPlan:
     """The time-optimal approach to the ball's path ahead of it, and its first step (m/s²).
 
     Targets, in the ball's path frame (d along the path, n = d rotated by +90°): states on the
@@ -563,7 +569,10 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
     deceleration planned for is still there once the robot has turned. `ball_heading` (τ -> the
     direction of the ball's roll then, unit, world), if given, turns the targets with the
     path where it bounces (off a wall). `keep_out` rules out targets in it (beyond the walls,
-    in an obstacle), and a plan that enters it is unsafe by as much as it does.
+    in an obstacle), and a plan that enters it is unsafe by as much as it does. With
+    `hold_run` too, a target on the path is also ruled out where robot and ball, closing and
+    then held along the ball's roll, would reach the region before the hold has the ball (a
+    ball met just before it bounces off an obstacle or the wall is lost there).
     """
     p, v = np.asarray(p_r, dtype=np.float64), np.asarray(v_r, dtype=np.float64)
     du = np.asarray(d, dtype=np.float64)
@@ -605,13 +614,23 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
 
     def allowed(T: Array) -> NDArray[np.bool_]:
         assert keep_out is not None
-        pb, _ = ball_path(T)
+        pb, vb = ball_path(T)
         o = turned(off, T)
-        return keep_out.excess(pb + o[..., :1] * du + o[..., 1:] * n) <= 0.0
+        where = pb + o[..., :1] * du + o[..., 1:] * n
+        ok = keep_out.excess(where) <= 0.0
+        if hold_run is not None:
+            speed = np.hypot(vb[:L, :, 0], vb[:L, :, 1])
+            run = speed * tail_l[:, None] + hold_run(speed)
+            ahead = vb[:L] * (run / np.maximum(speed, _TINY))[..., None]
+            ok[:L] &= keep_out.excess(where[:L] + ahead) <= 0.0
+        return ok
 
     rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v,
                              allowed=allowed if keep_out is not None else None)
-    t_meet = np.where(rv.found, rv.t, 0.0)
+    found = rv.found.copy()
+    if hold_run is not None and not found[:L].any():
+        found[L:] = False  # a detour leads to no target on the path: none leaves room
+    t_meet = np.where(found, rv.t, 0.0)
 
     # The robot's planned path against the ball's predicted one.
     frac = np.linspace(0.0, 1.0, 13)[1:]
@@ -632,18 +651,18 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
 
     tail = np.empty(K)
     tail[:L] = tail_l
-    safe_line = rv.found[:L] & (depth[:L] <= 0.0)
+    safe_line = found[:L] & (depth[:L] <= 0.0)
     # The side targets only when no target on the path is safe: they are detours.
     tail[L:] = (math.inf if safe_line.any()
                 else _side_tail(limits, du, cap_a, cap_v, r_f, v_c, prm))
-    total = np.where(rv.found, rv.t + tail, math.inf)
+    total = np.where(found, rv.t + tail, math.inf)
     table = tuple((labels[i], float(rv.t[i]), float(total[i]), float(least[i])) for i in range(K))
     score = total - np.array([prm.switch_bonus_s if lab == previous else 0.0 for lab in labels])
-    safe = rv.found & (depth <= 0.0) & np.isfinite(total)
+    safe = found & (depth <= 0.0) & np.isfinite(total)
     if safe.any():
         k = int(np.argmin(np.where(safe, score, math.inf)))
-    elif rv.found.any():
-        k = int(np.argmin(np.where(rv.found, depth + 1e-3 * np.minimum(score, 1e3), math.inf)))
+    elif found.any():
+        k = int(np.argmin(np.where(found, depth + 1e-3 * np.minimum(score, 1e3), math.inf)))
     else:  # nothing within the grid: head for I's state at full capacity
         pb0, vb0 = ball_path(np.zeros(1))
         want = (pb0[0] + u_l[0] * du - p) + (vb0[0] - v)

@@ -1161,7 +1161,7 @@ class Interceptor:
         self._T = 0.04  # the last measured period (s)
         self._bearing_filtered: float | None = None  # mode "planned": λ(t), low-pass (rad)
         self._target: str | None = None  # mode "planned": the target planned for last
-        self._behind = False  # mode "planned": approaching a rolling ball from behind it
+        self._side = 0.0  # mode "planned": the side a rolling ball is met from, d turned by it
         self._discs: tuple[Disc, ...] = ()  # the static obstacles of this tick
 
     @property
@@ -1330,8 +1330,9 @@ class Interceptor:
         plan = None
         if self._mode is InterceptionMode.PLANNED:
             plan = self._choose_side(robot, ball, d, T)
-        if self._behind:
-            d = -d
+        if not self._direction_moving:  # a ball at rest is closed on along the robot's bearing
+            self._side = 0.0
+        d = B(self._side) @ d
         n = np.array([-d[1], d[0]])
         rel = robot.v - ball.v
         u, w, du, dw = float(r @ d), float(r @ n), float(rel @ d), float(rel @ n)
@@ -1432,7 +1433,7 @@ class Interceptor:
     def _approach(self, robot: RobotState, ball: BallState) -> Vector:
         """The side the robot meets the ball from (`Avoidance`'s approach)."""
         if self.planned and self._direction is not None:
-            return -self._direction if self._behind else self._direction
+            return B(self._side) @ self._direction
         prm = self.params
         return interception_point(ball.p, ball.v, ball.a, prm.d_i_m, robot.p,
                                   prm.rest_speed_m_s).direction
@@ -1453,12 +1454,23 @@ class Interceptor:
         def heading(tau: np.ndarray) -> np.ndarray:
             return ball_heading(ball.p, ball.v, tau, prm.ball, self._discs)
 
+        def room(speed: np.ndarray) -> np.ndarray:
+            """How far the hold carries robot and ball from `speed` (m/s) while it gains
+            possession (m): braking gently for hold_gentle_s, or pushing at the pushing share
+            of C_rr g (from behind)."""
+            c = prm.ball.deceleration_m_s2
+            decel = (_PUSHING_SHARE * c if float(ball.v @ d) < 0.0  # d against the roll
+                     else c + pl.hold_extra_decel_m_s2)
+            t = np.minimum(pl.hold_gentle_s, speed / decel)
+            return speed * t - 0.5 * decel * t * t
+
         # The box must fit the wheels at the present heading and at ∠(-d), which the robot
         # turns to on the way: the deceleration planned for is then still there at the end.
         headings = np.array([robot.theta, math.atan2(-d[1], -d[0])])
         return plan_approach(robot.p, robot.v, headings, ball_path, d, lim, cap_a,
                              max(cap_v, 0.1), prm.holding_distance_m, prm.contact_speed_m_s,
-                             T, pl, previous, keep_out=self._keep_out(), ball_heading=heading)
+                             T, pl, previous, keep_out=self._keep_out(), ball_heading=heading,
+                             hold_run=room)
 
     def _keep_out(self) -> KeepOut:
         """Beyond the walls, at the goals' nets and in this tick's obstacles, grown by the
@@ -1473,30 +1485,41 @@ class Interceptor:
 
     def _choose_side(self, robot: RobotState, ball: BallState, d: Vector, T: float
                      ) -> ApproachPlan:
-        """While planning for a rolling ball: meet it ahead (d, as in 4.2) or catch it up from
-        behind (-d, not in the thesis), whichever is sooner to contact, the plan or the turn to
-        face the ball from that side (the present side by side_switch_s); a ball at rest is
-        approached from the robot's side. From behind, the face closes on the ball at v_c and
-        the hold then pushes it (braking below C_rr g): a ball rolling away is caught without
-        going round it and turning to face it there. Robot and ball then stop no sooner than
-        the ball would by itself, so only a ball that comes to rest within chase_rest_s,
+        """While planning for a rolling ball: the side it is met from, d turned by 0 (ahead of
+        it, as in 4.2), by ±oblique_side_rad (ahead and beside it: the robot's braking then
+        presses the ball into the face and a flipper, and less turning may be needed) or by π
+        (caught up from behind, not in the thesis), whichever is sooner to contact, the plan or
+        the turn to face the ball from that side (the present side by side_switch_s); a ball at
+        rest is approached from the robot's side. From behind, the face closes on the ball at
+        v_c and the hold then pushes it (braking below C_rr g): a ball rolling away is caught
+        without going round it and turning to face it there. Robot and ball then stop no sooner
+        than the ball would by itself, so only a ball that comes to rest within chase_rest_s,
         rolling away from a robot within chase_range_m of it, is caught up."""
         pl = self.params.planning
+        if not self._direction_moving:
+            self._side = 0.0
+            return self._plan(robot, ball, d, T, self._target)
         rest_in = float(np.hypot(*ball.v)) / self.params.ball.deceleration_m_s2
         r = robot.p - ball.p
         behind_it = float(r @ d) < 0.0 and float(np.hypot(*r)) <= pl.chase_range_m
-        if not self._direction_moving or rest_in > pl.chase_rest_s or not (behind_it
-                                                                           or self._behind):
-            self._behind = False
-            return self._plan(robot, ball, d, T, self._target)
-        mine, other = (-d, d) if self._behind else (d, -d)
-        keep = self._plan(robot, ball, mine, T, self._target)
-        switch = self._plan(robot, ball, other, T)
-        if self._side_time(robot, switch, other) + pl.side_switch_s < self._side_time(
-                robot, keep, mine):
-            self._behind = not self._behind
-            return switch
-        return keep
+        sides = [0.0]
+        if pl.oblique_side_rad > 0.0:
+            sides += [pl.oblique_side_rad, -pl.oblique_side_rad]
+        if rest_in <= pl.chase_rest_s and (behind_it or self._side == math.pi):
+            sides.append(math.pi)
+        if self._side not in sides:
+            self._side = 0.0
+        best: tuple[float, float, ApproachPlan] | None = None
+        for side in sides:
+            e = B(side) @ d
+            mine = side == self._side
+            plan = self._plan(robot, ball, e, T, self._target if mine else None)
+            t = self._side_time(robot, plan, e) + (0.0 if mine else pl.side_switch_s)
+            if best is None or t < best[0]:
+                best = (t, side, plan)
+        assert best is not None
+        self._side = best[1]
+        return best[2]
 
     def _side_time(self, robot: RobotState, plan: ApproachPlan, d: Vector) -> float:
         """The time to contact from side d (unit, from the ball): the plan's, or the turn to

@@ -503,6 +503,29 @@ def test_ball_avoidance_keeps_off_the_ball_until_capture_is_ready() -> None:
         BallAvoidance(params, 0.3, ROBOT.ball_holding_distance_m, reach)
 
 
+def test_ball_avoidance_steps_in_only_for_a_contact_within_its_horizon() -> None:
+    """A robot at 1.5 m/s 1.7 m behind a ball rolling at (0.5, 0.5) m/s: its relative velocity
+    points into the ball's cone of (5.9), which bends the command by 8 m/s², but held it keeps
+    the clearance for the horizon (0.8 s), so it passes unchanged; 0.3 m nearer, it would not,
+    and the command is bent."""
+    params = AvoidanceParams.for_robot(ROBOT, safety_margin_m=0.05)
+    clearance = ROBOT.body_radius_m + ROBOT.ball_radius_m + 0.05
+    reach = ROBOT.ball_holding_distance_m + ROBOT.flipper_length_m
+    block = BallAvoidance(params, clearance, ROBOT.ball_holding_distance_m, reach)
+    ball = _State((0.0, 0.0), (0.5, 0.5))
+    a_in = np.array([1.0, 0.0])
+    cone = with_ball_as_obstacle([], ball.p, ball.v, clearance - params.body_radius_m
+                                 - params.safety_margin_m, False)
+    far = _State((-1.6, 0.6), (1.5, 0.0))
+    bent = avoid_acceleration(far.p, far.v, a_in, cone, params, 0.04).command_world
+    assert np.hypot(*(bent - a_in)) > 5.0  # the cone alone
+    np.testing.assert_allclose(block(far, ball, a_in, 0.04, (0.0, 1.0)), a_in)
+    near = _State((-1.3, 0.6), (1.5, 0.0))
+    assert np.hypot(*(block(near, ball, a_in, 0.04, (0.0, 1.0)) - a_in)) > 5.0
+    with pytest.raises(ValueError, match="horizon_s"):
+        BallAvoidance(params, clearance, ROBOT.ball_holding_distance_m, reach, horizon_s=0.0)
+
+
 def test_dribbling_and_interception_forms() -> None:
     """(5.5): the dribbling body is the disc the robot's body (chassis and flippers) sweeps
     about the ball; the ball is an obstacle until capture is ready."""

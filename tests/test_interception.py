@@ -362,6 +362,35 @@ def test_planned_approach_meets_a_ball_after_its_wall_bounce_not_beyond_the_wall
     assert beyond.t_total > walled.t_total + 2.0 and ball_there[1] < -WALLS.half_y_m
 
 
+def test_planned_approach_leaves_room_before_the_wall() -> None:
+    """A ball rolling south at 1 m/s, 2.4 m from the wall, the robot beside its path near the
+    wall: the soonest meeting ahead of it has the robot 0.7 m from the wall with the ball at
+    0.8 m/s, where robot and ball cannot stop (0.5 m at K beyond the last 0.45 m of closing),
+    so given that run for the hold the plan meets the ball after its bounce instead."""
+    pl = PlanningParams()
+    cap_a = LIM.r_m * LIM.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
+    cap_v = LIM.r_m * LIM.omega_max_rad_s * pl.speed_margin
+    model = BallModel(walls=WALLS)
+    p_b, v_b = [0.0, -4.5], [0.0, -1.0]
+    K = PARAMS_PRODUCT.braking_decel
+    plans = {}
+    for room in (False, True):
+        plan = plan_approach([1.0, -6.0], [0.0, 0.0], np.array([math.pi / 2, math.pi / 2]),
+                             lambda tau: predict_ball(p_b, v_b, tau, model), np.array([0.0, -1.0]),
+                             LIM, cap_a, cap_v, R_F, 0.2, T, pl,
+                             keep_out=KeepOut(WALLS.box(ROBOT.body_radius_m)),
+                             ball_heading=lambda tau: ball_heading(p_b, v_b, tau, model),
+                             hold_run=(lambda s: s * s / (2.0 * K)) if room else None)
+        assert plan.found and plan.target.startswith("path")
+        plans[room] = (plan, *(x[0] for x in predict_ball(p_b, v_b, np.array([plan.t_meet]),
+                                                          model)))
+    (hurried, at, v_at), (roomy, _, v_later) = plans[False], plans[True]
+    assert v_at[1] < -0.5  # met still rolling at the wall ...
+    stop_y = at[1] - 0.45 - v_at[1] ** 2 / (2.0 * K)  # ... and the robot, ahead, stops beyond
+    assert stop_y < -(WALLS.half_y_m - ROBOT.body_radius_m)
+    assert v_later[1] > 0.0 and roomy.t_meet > hurried.t_meet  # after the bounce
+
+
 def test_a_ball_come_to_rest_at_the_wall_is_met_from_the_field_side() -> None:
     """Slow into the wall, the ball stops against it: the targets ahead of its first roll are
     beyond the wall, those of its last (the bounce back) are on the field."""
