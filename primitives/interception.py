@@ -76,17 +76,20 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
   the meeting), then at K; pushing a ball (moving towards it) it brakes at 0.8 C_rr g at most,
   or the ball would roll off the face. A ball estimated R_f + release_m away again is lost:
   back to PLANNED.
-- A slow ball rolling away from a robot close behind it (a ball the face knocked ahead, most
-  often) is caught up from behind (d reversed) when that plan is sooner: going round it to
-  meet it ahead took seconds and often knocked it again (`Interceptor._choose_side`).
+- A rolling ball may also be met ahead and 45° to either side (d turned), whichever side's
+  plan or turn ends sooner: braking then presses the ball into the face and a flipper. A slow
+  ball rolling away from a robot close behind it (a ball the face knocked ahead, most often)
+  may be caught up from behind (d reversed): going round it to meet it ahead took seconds and
+  often knocked it again (`Interceptor._choose_side`).
 - The flippers are the ball's width apart: CLOSING stops short of their tips until the ball
   is on the robot's axis and the robot slow across the ball's path; the approach line d is
   kept from CLOSING on (a ball at rest: the robot's own bearing).
 - The prediction bounces the ball off the field's walls, the goals' nets and the static
   obstacles of the tick (`predict_ball` with `BallModel.walls`, `BallModel.nets` and discs),
   the targets turn with it (`ball_heading`), and no target may put the robot beyond the
-  walls, at a net or in an obstacle (`KeepOut`); a ball at rest is met from the free side
-  nearest the robot's (`Interceptor._free_side`).
+  walls, at a net or in an obstacle (`KeepOut`), nor where the hold would carry robot and
+  ball into one before it has the ball; a ball at rest is met from the free side nearest the
+  robot's (`Interceptor._free_side`).
 """
 
 from __future__ import annotations
