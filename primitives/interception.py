@@ -1499,8 +1499,7 @@ class Interceptor:
         than the ball would by itself, so only a ball that comes to rest within chase_rest_s,
         rolling away from a robot within chase_range_m of it, is caught up."""
         pl = self.params.planning
-        if not self._direction_moving:
-            self._side = 0.0
+        if not self._direction_moving:  # `_planned_step` then resets the side
             return self._plan(robot, ball, d, T, self._target)
         rest_in = float(np.hypot(*ball.v)) / self.params.ball.deceleration_m_s2
         r = robot.p - ball.p

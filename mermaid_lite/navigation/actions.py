@@ -288,7 +288,8 @@ class InterceptBall(PrimitiveAction):
 
     In mode "planned" the ball is avoided until capture is ready (figure 12, section 5.5:
     `BallAvoidance`, where the command would otherwise touch it within 0.8 s), so that the
-    robot does not push it away with a premature touch while it gets round to the front of it. The thesis' modes run as in its experiment 7.4, without:
+    robot does not push it away with a premature touch while it gets round to the front of it.
+    The thesis' modes run as in its experiment 7.4, without:
     with the ball avoided (centre kept d_i from it, the thesis' margin d_i - R_f) the Table 4
     run took longer with tracking only (7.6 s against 6.2 s) and IPNG no longer gained
     possession (it brushes the disc round the ball and pushes the ball on contact). Mode
