@@ -331,9 +331,17 @@ class PlanningParams:
       (relative to the ball) align_margin_m before the ball would reach the flipper tips
       (`InterceptionParams.flipper_reach_m`) until it is aligned there: the robot moving
       across the ball's path slower than align_lateral_speed_m_s and the ball within
-      align_lateral_tol_m of the robot's x axis, checked within align_margin_m of the stop.
+      align_lateral_tol_m of the robot's x axis (times v/v_c, down to align_soft_tol_m, for a
+      ball met at v slower than v_c, `contact_speed`: a slow ball does not push past a tip),
+      checked within align_margin_m of the stop.
       The flippers are the ball's width apart: a ball met a few cm off the axis hits a tip.
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
+    receive_margin_m_s, push_stop_s, soft_contact_m_s: a ball rolling towards the robot
+      slower than v_c + receive_margin_m_s is met at its own speed less receive_margin_m_s (at
+      contact the robot moves with the ball's roll, and the hold can brake the two), but no
+      slower than the speed the hold, pushing the ball, stops robot and ball from within
+      push_stop_s (pushed, they stop no sooner than the ball would by itself), nor than
+      soft_contact_m_s (`contact_speed`).
     closing_entry_m: the closing law takes over no farther than this ahead of the ball.
     closing_turn_rate_rad_s: nor while the robot turns faster than this (its flippers, 0.3 m
       from its centre, would sweep the ball aside).
@@ -343,8 +351,13 @@ class PlanningParams:
       says so: harder braking would meet it faster), then at K.
     seat_tol_m, seat_speed_m_s, seat_time_s: in its first seat_time_s the hold brings a
       ball between the flippers farther than R_f + seat_tol_m from the robot onto the face,
-      closing at seat_speed_m_s at most relative to it (`seat_acceleration`; a ball that
-      bounced off the face rolls on ahead of it, and braking would let it), then brakes.
+      closing at seat_speed_m_s (or the contact speed, `contact_speed`, if slower) at most
+      relative to it (`seat_acceleration`; a ball that bounced off the face rolls on ahead of
+      it, and braking would let it), then brakes.
+    carry_speed_m_s: the seat also ends once the gap has changed slower than this for
+      closing_exit_ticks ticks while the robot moves towards the ball faster than this: the
+      ball goes with the robot (wedged between the flippers, or on the face with the estimate
+      short of it), and seating it would only push the two on, faster and faster.
     direction_time_constant_s: d is low-pass filtered with this time constant (its noise is
       σ_v / |ṗ_b| rad and moves the path frame); a change beyond direction_jump_rad two ticks
       in a row (a bounce) is taken at once.
@@ -405,8 +418,12 @@ class PlanningParams:
     turn_coupling_m_s2: float = 1.0
     closing_exit_ticks: int = 3
     closing_flat_m: float = 0.03
+    receive_margin_m_s: float = 0.04
+    push_stop_s: float = 1.5
+    soft_contact_m_s: float = 0.03
     align_margin_m: float = 0.03
     align_lateral_tol_m: float = 0.015
+    align_soft_tol_m: float = 0.006
     align_lateral_speed_m_s: float = 0.05
     closing_entry_m: float = 0.7
     closing_turn_rate_rad_s: float = 1.0
@@ -416,6 +433,7 @@ class PlanningParams:
     seat_tol_m: float = 0.02
     seat_speed_m_s: float = 0.15
     seat_time_s: float = 0.8
+    carry_speed_m_s: float = 0.02
     direction_time_constant_s: float = 0.15
     direction_jump_rad: float = 0.35
 
@@ -431,9 +449,10 @@ class PlanningParams:
                     "closing_heading_tol_rad", "closing_speed_gain_rad_s",
                     "closing_lateral_pole_rad_s", "closing_turn_rate_rad_s", "contact_tol_m",
                     "release_m", "reclose_m", "align_lateral_tol_m", "align_lateral_speed_m_s",
-                    "direction_speed_m_s", "turn_coupling_m_s2", "hold_extra_decel_m_s2",
-                    "hold_bearing_tol_rad", "seat_tol_m", "seat_speed_m_s",
-                    "direction_jump_rad")
+                    "align_soft_tol_m", "direction_speed_m_s", "turn_coupling_m_s2",
+                    "hold_extra_decel_m_s2", "hold_bearing_tol_rad", "seat_tol_m",
+                    "seat_speed_m_s", "direction_jump_rad", "receive_margin_m_s",
+                    "push_stop_s", "soft_contact_m_s", "carry_speed_m_s")
         if not self.closing_entry_m > self.clearance_m:
             raise ValueError("closing_entry_m must exceed clearance_m")
         for name in ("hold_gentle_s", "seat_time_s", "direction_time_constant_s", "closing_flat_m",
@@ -472,8 +491,10 @@ class ApproachPlan:
     """The chosen plan: the first step's world acceleration a (m/s²); t_meet, t* of its target
     (s); t_total, t* plus the planned rest to contact (s); the target's name; the least
     robot-ball centre distance along it off the ball's path (m); `found` False if no target could
-    be met within the time grid (a is then a fallback); `candidates`: (name, t*, t_total, least
-    distance) of every target considered, for diagnostics."""
+    be met within the time grid (a is then a fallback); `side`, the direction from the ball the
+    robot meets it from at t_meet (unit, world: d turned with the ball's path where it bounces
+    before then); `candidates`: (name, t*, t_total, least distance) of every target considered,
+    for diagnostics."""
 
     a_world: Array
     t_meet: float
@@ -481,6 +502,7 @@ class ApproachPlan:
     target: str
     clearance_m: float
     found: bool
+    side: Array
     candidates: tuple[tuple[str, float, float, float], ...] = ()
 
 
@@ -619,10 +641,16 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
         where = pb + o[..., :1] * du + o[..., 1:] * n
         ok = keep_out.excess(where) <= 0.0
         if hold_run is not None:
+            # The robot closes from the target to R_f off the ball along the target's side,
+            # while the ball rolls on, and robot and ball then roll on together in the hold:
+            # the robot's way there, halfway and at its end, must be clear.
             speed = np.hypot(vb[:L, :, 0], vb[:L, :, 1])
             run = speed * tail_l[:, None] + hold_run(speed)
             ahead = vb[:L] * (run / np.maximum(speed, _TINY))[..., None]
-            ok[:L] &= keep_out.excess(where[:L] + ahead) <= 0.0
+            face = (where[:L] - pb[:L]) * (r_f / u_l[:, None, None])
+            for f in (0.5, 1.0):
+                ok[:L] &= keep_out.excess(where[:L] + f * (face - where[:L] + pb[:L] + ahead)
+                                          ) <= 0.0
         return ok
 
     rv = earliest_rendezvous(targets, K, v0, c1, c2, cap_a, cap_v,
@@ -668,7 +696,8 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
         want = (pb0[0] + u_l[0] * du - p) + (vb0[0] - v)
         norm = float(np.hypot(*want))
         a = want / norm * cap_a / max(float(np.max(c1 + c2)), _TINY) if norm > 0 else np.zeros(2)
-        return ApproachPlan(a, math.inf, math.inf, "none", float(least.min()), False, table)
+        return ApproachPlan(a, math.inf, math.inf, "none", float(least.min()), False, du,
+                            table)
 
     # One step of the chosen profile: the constant acceleration reaching its position at h.
     if rv.t[k] > 0.0:
@@ -679,8 +708,9 @@ def plan_approach(p_r: ArrayLike, v_r: ArrayLike, theta: ArrayLike, ball_path: B
         a_plan = np.array([2.0 * (hx[j] - v0[j] * h) / (h * h) for j in range(2)])
     else:
         a_plan = rv.s[k] * rv.A[k]
+    cos_k, sin_k = (float(x[0]) for x in turn(np.array([rv.t[k]])))
     return ApproachPlan(a_plan[0] * du + a_plan[1] * n, float(rv.t[k]), float(total[k]),
-                        labels[k], float(least[k]), True, table)
+                        labels[k], float(least[k]), True, cos_k * du + sin_k * n, table)
 
 
 def on_closing_curve(u: float, w: float, du: float, dw: float, heading_error: float,
@@ -723,12 +753,23 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
     return ddu, -2.0 * lam * dw - lam * lam * w
 
 
-def seat_acceleration(gap: float, gap_rate: float, r_f: float, prm: PlanningParams) -> float:
+def contact_speed(v_c: float, ball_speed: float, push_decel: float, prm: PlanningParams
+                  ) -> float:
+    """The relative speed (m/s) the closing law meets a ball rolling towards the robot at
+    `ball_speed` (m/s, ≤ 0 for one at rest or rolling away) with: v_c, or, for a slow ball, its
+    speed less receive_margin_m_s, but no slower than the hold, pushing at push_decel (m/s²),
+    stops from within push_stop_s, nor than soft_contact_m_s."""
+    return min(v_c, max(prm.soft_contact_m_s, push_decel * prm.push_stop_s,
+                        ball_speed - prm.receive_margin_m_s))
+
+
+def seat_acceleration(gap: float, gap_rate: float, r_f: float, speed: float,
+                      prm: PlanningParams) -> float:
     """The relative acceleration (m/s², along the ball-to-robot line) that seats a ball held
-    between the flippers on the front face: the gap's rate follows
-    -min(seat_speed_m_s, λ (gap - R_f)) (λ the closing law's lateral pole) with the closing
-    law's speed gain, so the face meets the ball at seat_speed_m_s at most."""
-    rate = -min(prm.seat_speed_m_s, prm.closing_lateral_pole_rad_s * max(gap - r_f, 0.0))
+    between the flippers on the front face: the gap's rate follows -min(speed,
+    λ (gap - R_f)) (λ the closing law's lateral pole) with the closing law's speed gain, so
+    the face meets the ball at `speed` (m/s) at most."""
+    rate = -min(speed, prm.closing_lateral_pole_rad_s * max(gap - r_f, 0.0))
     return prm.closing_speed_gain_rad_s * (rate - gap_rate)
 
 

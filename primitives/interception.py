@@ -66,7 +66,8 @@ step of the fastest safe profile (clear of the ball unless on its path) is comma
 the avoidance. Re-planning every tick absorbs prediction errors and bounces. On the path, within
 closing_entry_m and facing the ball, the closing law brings the ball in at v_c (the thesis'
 (I-F) segment, with the speed shaped instead of a constant K), then the hold brakes. Choices:
-- PLANNED faces ∠(-d) (d: the ball's filtered direction of motion), the bearing λ(t) will have
+- PLANNED faces ∠(-d) (d: the ball's filtered direction of motion, turned by the side and with
+  the ball's predicted path where it bounces before the meeting), the bearing λ(t) will have
   at contact, so the turn is made early and at the speed-dependent rate limit
   turn_coupling_m_s2 / |ṗ_r| (1 m/s² of ω|v|), with α first (its share of the wheels, which
   the plan leaves out): with linear priority (3.4) the plan took the wheels and the heading,
@@ -109,6 +110,7 @@ from primitives.intercept_planning import (
     KeepOut,
     PlanningParams,
     closing_acceleration,
+    contact_speed,
     on_closing_curve,
     plan_approach,
     seat_acceleration,
@@ -182,16 +184,48 @@ Segment = tuple[Vector, Vector]
 """A thin static barrier, a goal's net: its end points (m, world)."""
 
 
+@dataclass(frozen=True)
+class Goal:
+    """A goal's inside (not in the thesis): the x of its goal line and of its back net (m,
+    world) and the half width between its side nets (m)."""
+
+    x_line_m: float
+    x_back_m: float
+    half_width_m: float
+
+    def nets(self) -> tuple[Segment, ...]:
+        """The side nets and the back net, their inner faces (the posts at the mouth's ends):
+        the mouth stays open."""
+        x_line, x_back, w = self.x_line_m, self.x_back_m, self.half_width_m
+        return ((np.array([x_line, w]), np.array([x_back, w])),
+                (np.array([x_line, -w]), np.array([x_back, -w])),
+                (np.array([x_back, -w]), np.array([x_back, w])))
+
+    def contains(self, p: ArrayLike) -> bool:
+        """Whether p (m, world) is behind the goal line, within the nets."""
+        x, y = (float(c) for c in np.asarray(p, dtype=np.float64))
+        lo, hi = sorted((self.x_line_m, self.x_back_m))
+        return lo < x < hi and abs(y) < self.half_width_m
+
+    def way_out(self, p: ArrayLike, clearance_m: float) -> Vector:
+        """The point clearance_m in front of the goal line, level with p (m, world) but
+        clearance_m within the mouth: where a robot inside leaves to."""
+        out = math.copysign(1.0, self.x_line_m - self.x_back_m)
+        room = max(self.half_width_m - clearance_m, 0.0)
+        return np.array([self.x_line_m + out * clearance_m,
+                         float(np.clip(np.asarray(p, dtype=np.float64)[1], -room, room))])
+
+
+def field_goals(field: FieldConfig) -> tuple[Goal, ...]:
+    """The field's two goals, at +x (yellow) and -x (blue)."""
+    half_l = field.length_m / 2.0
+    return tuple(Goal(sign * half_l, sign * (half_l + field.goal_depth_m), field.goal_width_m / 2.0)
+                 for sign in (1.0, -1.0))
+
+
 def goal_nets(field: FieldConfig) -> tuple[Segment, ...]:
-    """The nets of the field's two goals (sides and back; the posts at the mouth's ends), their
-    inner faces: the goal mouth stays open."""
-    half_l, half_w = field.length_m / 2.0, field.goal_width_m / 2.0
-    nets: list[Segment] = []
-    for sign in (1.0, -1.0):
-        x_line, x_back = sign * half_l, sign * (half_l + field.goal_depth_m)
-        nets += [(np.array([x_line, y]), np.array([x_back, y])) for y in (half_w, -half_w)]
-        nets.append((np.array([x_back, -half_w]), np.array([x_back, half_w])))
-    return tuple(nets)
+    """The nets of the field's goals (`Goal.nets`)."""
+    return tuple(net for goal in field_goals(field) for net in goal.nets())
 
 
 @dataclass(frozen=True)
@@ -458,6 +492,8 @@ class InterceptionParams:
       at most at min(rate limit, coupling / |ṗ_r|), and at gain |ε| near the bearing.
     orientation: the torque controller of 3.3.2 (with α feed-forward of the shaped bearing).
     planning: mode "planned" (`primitives.intercept_planning.PlanningParams`).
+    goals: the field's goals (mode "planned": a robot inside one, the ball not, leaves it
+      through the mouth before it plans to the ball; from the inside every plan crosses a net).
     """
 
     holding_distance_m: float = 0.30
@@ -486,6 +522,7 @@ class InterceptionParams:
     orientation: TorqueOrientationParams = field(
         default_factory=lambda: TorqueOrientationParams(feed_forward=True))
     planning: PlanningParams = field(default_factory=PlanningParams)
+    goals: tuple[Goal, ...] = ()
 
     def __post_init__(self) -> None:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
@@ -520,13 +557,14 @@ class InterceptionParams:
                     field: FieldConfig | None = None, **overrides: object
                     ) -> InterceptionParams:
         """R_f, the flippers' reach and the radius from the robot, d_i = R_f + 0.05 m, the ball
-        model from the ball and the field's walls and goal nets (none without `field`);
-        keywords override."""
+        model from the ball and the field's walls and goal nets, and the goals (none without
+        `field`); keywords override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
                                      "flipper_reach_m": r_f + robot.flipper_length_m,
                                      "robot_radius_m": robot.body_radius_m,
-                                     "ball": BallModel.from_config(ball_config, field)}
+                                     "ball": BallModel.from_config(ball_config, field),
+                                     "goals": () if field is None else field_goals(field)}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 
@@ -618,7 +656,8 @@ class InterceptionDiagnostics:
     a_b: the LOS conditioning (None outside IPNG); overshoot_inevitable: tracking found no λ
     both overshoot-free and within limits; t_meet, target: mode "planned"'s t* (s) and the
     target it plans for (None outside PLANNED); contact: where the robot's centre meets the
-    ball, R_f from it along d (mode "planned" from CLOSING on; None otherwise).
+    ball, R_f from it along d (mode "planned" from CLOSING on; None otherwise); facing: the
+    heading mode "planned" turns the robot to (None in the other modes).
     """
 
     p_i: Vector
@@ -634,6 +673,7 @@ class InterceptionDiagnostics:
     t_meet: float | None = None
     target: str | None = None
     contact: Vector | None = None
+    facing: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -1161,6 +1201,7 @@ class Interceptor:
         self._aligned = False  # mode "planned": CLOSING has been aligned for the flippers
         self._t = 0.0  # time since initialise (s), from the measured periods
         self._hold_since = 0.0  # when the hold (BRAKING) began (s)
+        self._carried = 0  # ticks in a row the seat has pushed the ball along with the robot
         self._T = 0.04  # the last measured period (s)
         self._bearing_filtered: float | None = None  # mode "planned": λ(t), low-pass (rad)
         self._target: str | None = None  # mode "planned": the target planned for last
@@ -1309,15 +1350,18 @@ class Interceptor:
         """PLANNED -> CLOSING -> BRAKING (the hold) -> DONE, back to PLANNED if the ball is lost.
 
         PLANNED: `plan_approach` every tick, its first step through the avoidance and into the
-        wheel limits beside α; the heading turns early to ∠(-d), the bearing of the
-        ball at contact, so that no turning is left for when the robot moves fast (the ω|v| of
-        (3.15), allowed up to the planning's turn_coupling_m_s2). CLOSING, once on the ball's
-        path within closing_entry_m and facing it (`on_closing_curve`): `closing_acceleration`
-        along and across the path, facing λ(t) (filtered), α first, stopping short of the
+        wheel limits beside α; the heading turns early to ∠(-d), the bearing of the ball at
+        contact (d turned with the ball's path if it bounces before the meeting), so that no
+        turning is left for when the robot moves fast (the ω|v| of (3.15), allowed up to the
+        planning's turn_coupling_m_s2); a robot inside a goal, the ball not, leaves through
+        the mouth first. CLOSING, once on the ball's path within closing_entry_m and facing
+        it (`on_closing_curve`): `closing_acceleration` along and across the path, meeting the
+        ball at `contact_speed`, facing λ(t) (filtered), α first, stopping short of the
         flipper tips until aligned for them; back to PLANNED if the state leaves the curve.
-        BRAKING at u ≤ R_f + contact_tol_m: first, for seat_time_s at most, the ball is
-        brought onto the face (`seat_acceleration`) while it is farther than R_f + seat_tol_m;
-        then (4.23) at C_rr g +
+        BRAKING at u ≤ R_f + contact_tol_m (nearer for a slow contact, which the hold's
+        braking would stop short): first, for seat_time_s at most, the ball is brought onto
+        the face (`seat_acceleration`) while it is farther than R_f + seat_tol_m, until it
+        goes with the robot; then (4.23) at C_rr g +
         hold_extra_decel for hold_gentle_s, then at K, while the robot moves away from the ball
         (the ball presses on the front face); at no more than 0.8 C_rr g while it pushes the
         ball (a harder braking would let it roll off). From the hold back to PLANNED if the ball
@@ -1355,7 +1399,7 @@ class Interceptor:
         if self._short >= pl.closing_exit_ticks:
             mode, self._short = M.PLANNED, 0
 
-        # While planning, the heading the robot will need at contact, ∠(-d) (λ(t) once on the
+        # While planning, the heading the robot will need at contact, ∠(-side) (λ(t) once on the
         # ball's path ahead of it): turned to early, while slow, it needs no turning at speed.
         # Then λ(t), low-pass filtered.
         if gap > 0.0:
@@ -1365,7 +1409,8 @@ class Interceptor:
             else:
                 k = 1.0 - math.exp(-T / max(pl.bearing_time_constant_s, _TINY))
                 self._bearing_filtered += k * wrap_angle(lam - self._bearing_filtered)
-        target = OrientationReference(math.atan2(-d[1], -d[0]) if mode is M.PLANNED
+        face = d if plan is None else plan.side  # the side it meets the ball from, then
+        target = OrientationReference(math.atan2(-face[1], -face[0]) if mode is M.PLANNED
                                       else (self._bearing_filtered or 0.0))
         alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
         heading_error = wrap_angle(robot.theta - bearing)
@@ -1374,9 +1419,15 @@ class Interceptor:
             self._off_face = self._off_face + 1 if off else 0
             if self._off_face >= pl.closing_exit_ticks:
                 mode, self._direction, self._direction_moving = M.PLANNED, None, False
+        # A slow ball is met slowly (`contact_speed`); the hold, pushing it, then brakes
+        # gently: it is handed the ball no farther out than that braking carries the robot.
+        push_decel = _PUSHING_SHARE * prm.ball.deceleration_m_s2
+        v_meet = contact_speed(v_c, float(ball.v @ d), push_decel, pl)
+        reach = v_meet * v_meet / (2.0 * push_decel) if push_decel > 0.0 else math.inf
         if mode is M.CLOSING:
-            if u <= r_f + pl.contact_tol_m:
-                mode, self._hold_since, self._off_face = M.BRAKING, self._t, 0
+            if u <= r_f + min(pl.contact_tol_m, reach):
+                mode, self._hold_since, self._off_face, self._carried = (
+                    M.BRAKING, self._t, 0, 0)
             elif not on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl, 3.0):
                 self._off_curve += 1
                 if (self._off_curve >= pl.closing_exit_ticks
@@ -1391,12 +1442,20 @@ class Interceptor:
         self._t += T
         diag = dict(p_i=p_i, v_i=ball.v, theta_los=los.theta_los, range_m=los.range_m,
                     los_rate=los.los_rate, bearing=bearing,
-                    contact=None if mode is M.PLANNED else ball.p + r_f * d)
+                    contact=None if mode is M.PLANNED else ball.p + r_f * d,
+                    facing=target.theta_r)
 
         if mode in (M.BRAKING, M.DONE):
-            if gap > r_f + pl.seat_tol_m and self._t - T - self._hold_since < pl.seat_time_s:
+            seating = (gap > r_f + pl.seat_tol_m and self._carried < pl.closing_exit_ticks
+                       and self._t - T - self._hold_since < pl.seat_time_s)
+            if seating:  # unless the ball has gone with the robot (then for this hold)
                 e = r / gap
-                a_w = ball.a + seat_acceleration(gap, float(rel @ e), r_f, pl) * e
+                gap_rate = float(rel @ e)
+                carried = (abs(gap_rate) < pl.carry_speed_m_s
+                           and float(robot.v @ e) < -pl.carry_speed_m_s)
+                self._carried = self._carried + 1 if carried else 0
+                speed = min(pl.seat_speed_m_s, v_meet)
+                a_w = ball.a + seat_acceleration(gap, gap_rate, r_f, speed, pl) * e
                 a = self._fit(robot, chassis_acceleration(a_w, robot.theta, robot.omega,
                                                           robot.v), alpha, T)
                 return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
@@ -1417,9 +1476,10 @@ class Interceptor:
             stop = prm.flipper_reach_m + pl.align_margin_m
             self._aligned = self._aligned or u <= prm.flipper_reach_m or (
                 u <= stop + pl.align_margin_m and abs(dw) <= pl.align_lateral_speed_m_s
-                and abs(offset) <= pl.align_lateral_tol_m)
+                and abs(offset) <= max(pl.align_soft_tol_m,
+                                       pl.align_lateral_tol_m * v_meet / v_c))
             stop_at = None if self._aligned else stop
-            ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_c, pl, stop_at)
+            ddu, ddw = closing_acceleration(u, w, du, dw, r_f, v_meet, pl, stop_at)
             a_w = ball.a + ddu * d + ddw * n
             a = self._fit(robot, chassis_acceleration(a_w, robot.theta, robot.omega, robot.v),
                           alpha, T)
@@ -1428,7 +1488,14 @@ class Interceptor:
         if plan is None:  # just back to PLANNED from CLOSING or the hold
             plan = self._plan(robot, ball, d, T)
         self._target = plan.target
-        a = chassis_acceleration(plan.a_world, robot.theta, robot.omega, robot.v)
+        a_w = plan.a_world
+        inside = next((g for g in prm.goals if g.contains(robot.p) and not g.contains(ball.p)),
+                      None)
+        if inside is not None:  # out through the mouth first: point tracking (3.16) to it
+            lam = pl.closing_lateral_pole_rad_s
+            out = inside.way_out(robot.p, prm.robot_radius_m + pl.obstacle_margin_m)
+            a_w = lam * lam * (out - robot.p) - 2.0 * lam * robot.v
+        a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
         a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target))
@@ -1516,16 +1583,17 @@ class Interceptor:
             e = B(side) @ d
             mine = side == self._side
             plan = self._plan(robot, ball, e, T, self._target if mine else None)
-            t = self._side_time(robot, plan, e) + (0.0 if mine else pl.side_switch_s)
+            t = self._side_time(robot, plan) + (0.0 if mine else pl.side_switch_s)
             if best is None or t < best[0]:
                 best = (t, side, plan)
         assert best is not None
         self._side = best[1]
         return best[2]
 
-    def _side_time(self, robot: RobotState, plan: ApproachPlan, d: Vector) -> float:
-        """The time to contact from side d (unit, from the ball): the plan's, or the turn to
-        face the ball from there, ∠(-d), if that takes longer (the plan leaves the turn out)."""
+    def _side_time(self, robot: RobotState, plan: ApproachPlan) -> float:
+        """The time to contact from the plan's side: the plan's, or the turn to face the ball
+        from there, ∠(-side), if that takes longer (the plan leaves the turn out)."""
+        d = plan.side
         turn = turn_time(wrap_angle(math.atan2(-d[1], -d[0]) - robot.theta), robot.omega,
                          self._shaped_alpha, self.params.bearing_rate_limit_rad_s)
         return max(plan.t_total, turn)

@@ -37,6 +37,7 @@ from primitives.intercept_planning import (
     closing_acceleration,
     closing_speed,
     closing_time,
+    contact_speed,
     earliest_rendezvous,
     plan_approach,
     profile_position,
@@ -302,6 +303,22 @@ def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
     np.testing.assert_allclose(missed, predict_ball([0.0, 0.0], [1.0, 0.0], tau, model)[0])
 
 
+def test_a_robot_inside_the_goal_leaves_through_the_mouth_for_a_ball_outside() -> None:
+    """Batch run 6: the robot followed the ball into the blue goal, the ball rolled out past the
+    side net. Every plan to it from inside crosses that net; the robot leaves through the mouth
+    instead (nothing here stops it going through the net), then closes on the ball."""
+    field = FieldConfig()
+    params = InterceptionParams.from_config(ROBOT, BallConfig(), field)
+    goal = next(g for g in params.goals if g.x_line_m < 0.0)
+    assert goal.contains([-9.41, 0.78]) and not goal.contains([-8.5, 1.94])
+    run = simulate(Interceptor(params, LIM, mode="planned"), (-9.41, 0.78, -1.08, 0, 0, 0),
+                   np.array([-8.5, 1.94]), np.array([0.14, 0.53]),
+                   params.ball.deceleration_m_s2, t_max=10.0)
+    inside = [r.p for _, _, r in run.steps if goal.contains(r.p)]
+    assert inside and max(p[1] for p in inside) <= 0.78 + 1e-3  # not towards the side net
+    assert len(inside) < len(run.steps) and run.contact is not None
+
+
 def test_keep_out_measures_how_far_a_place_is_beyond_the_walls_in_a_disc_or_at_a_net() -> None:
     net = (np.array([9.0, 1.0]), np.array([9.6, 1.0]), 0.35)
     keep_out = KeepOut(np.array([9.75, 6.75]), ((np.array([1.0, 0.0]), 0.6),), (net,))
@@ -358,6 +375,7 @@ def test_planned_approach_meets_a_ball_after_its_wall_bounce_not_beyond_the_wall
     assert walled.found and walled.target.startswith("path")
     assert t_bounce < walled.t_meet < 2.0
     assert abs(ball_at[1]) <= WALLS.half_y_m - 0.11
+    np.testing.assert_allclose(walled.side, [0.0, 1.0], atol=1e-6)  # met from the north then
     beyond, ball_there = _wall_plan([0.0, -6.0], [0.0, -2.0], BallModel(), False)
     assert beyond.t_total > walled.t_total + 2.0 and ball_there[1] < -WALLS.half_y_m
 
@@ -389,6 +407,50 @@ def test_planned_approach_leaves_room_before_the_wall() -> None:
     stop_y = at[1] - 0.45 - v_at[1] ** 2 / (2.0 * K)  # ... and the robot, ahead, stops beyond
     assert stop_y < -(WALLS.half_y_m - ROBOT.body_radius_m)
     assert v_later[1] > 0.0 and roomy.t_meet > hurried.t_meet  # after the bounce
+
+
+def test_the_robot_turns_to_face_a_ball_met_after_its_bounce_from_where_it_comes_back() -> None:
+    """The ball of the wall-bounce test, met after its bounce: from the north, so the robot,
+    facing it from the north already, is to keep facing south, not turn to face the ball's
+    roll before the bounce (north) as a meeting ahead of it would need."""
+    params = InterceptionParams.from_config(ROBOT, BallConfig(), FieldConfig())
+    ic = Interceptor(params, LIM, mode="planned")
+    robot = RobotState(p=[0.0, -4.0], theta=-math.pi / 2, v=[0.0, 0.0], omega=0.0)
+    ball = BallState(p=[0.0, -6.0], v=[0.0, -2.0], a=[0.0, params.ball.deceleration_m_s2])
+    for _ in range(3):
+        cmd = ic.step(robot, ball, T)
+    assert cmd.mode is InterceptionMode.PLANNED and cmd.diagnostics.facing is not None
+    assert abs(wrap_angle(cmd.diagnostics.facing + math.pi / 2)) <= math.pi / 4 + 1e-6
+
+
+def test_an_oblique_meeting_leaves_room_beside_the_ball_before_an_obstacle() -> None:
+    """Table 4 with the obstacle, met from 45° beside the ball's path: the soonest meeting on
+    that side before the bounce has robot and ball run on together into the obstacle (the
+    robot, off the ball's path, is clear of it only where the target is, 0.65 m out from the
+    ball), so no meeting on the path before the bounce is planned."""
+    p_b, v_b = np.array([-1.2475, -3.2475]), np.array([0.7, 0.7])
+    disc = (np.array([1.0, -1.0]), 0.25)
+    model = BallModel(c_rr=0.0036)
+    t_bounce = (math.hypot(*(disc[0] - p_b)) - 0.25 - 0.11) / math.hypot(*v_b)  # about
+    pl = PlanningParams()
+    cap_a = LIM.r_m * LIM.alpha_max_rad_s2 * (pl.accel_margin - pl.angular_reserve)
+    cap_v = LIM.r_m * LIM.omega_max_rad_s * pl.speed_margin
+    grow = ROBOT.body_radius_m + pl.obstacle_margin_m
+    c = model.deceleration_m_s2
+
+    def room(speed: np.ndarray) -> np.ndarray:
+        t = np.minimum(pl.hold_gentle_s, speed / (c + pl.hold_extra_decel_m_s2))
+        return speed * t - 0.5 * (c + pl.hold_extra_decel_m_s2) * t * t
+
+    d = B(math.pi / 4) @ (v_b / math.hypot(*v_b))
+    plan = plan_approach([-2.0, -2.0], [0.0, 0.0], np.array([0.0, -math.pi / 2]),
+                         lambda tau: predict_ball(p_b, v_b, tau, model, (disc,)), d, LIM, cap_a,
+                         cap_v, R_F, 0.2, T, pl,
+                         keep_out=KeepOut(None, ((disc[0], disc[1] + grow),)),
+                         ball_heading=lambda tau: ball_heading(p_b, v_b, tau, model, (disc,)),
+                         hold_run=room)
+    assert plan.found
+    assert not (plan.target.startswith("path") and plan.t_meet < t_bounce), plan.target
 
 
 def test_a_ball_come_to_rest_at_the_wall_is_met_from_the_field_side() -> None:
@@ -969,8 +1031,11 @@ def test_closing_waits_before_the_flipper_tips_until_the_ball_is_on_the_axis() -
     """The flippers are the ball's width apart: a ball met off the robot's axis hits a tip.
     The robot enters CLOSING turning towards the ball and sliding sideways (within the
     tolerances of entry); it reaches the tips' reach with the ball on its axis, within the
-    alignment tolerance, and later than it would without the wait, which arrives off it."""
-    params = PARAMS_PRODUCT
+    alignment tolerance, and later than it would without the wait, which arrives off it. The
+    ball at rest is met at v_c here (soft contact off): slower, the robot would have the time
+    to align anyway."""
+    params = dataclasses.replace(PARAMS_PRODUCT, planning=dataclasses.replace(
+        PARAMS_PRODUCT.planning, soft_contact_m_s=PARAMS_PRODUCT.contact_speed_m_s))
     loose = dataclasses.replace(params, planning=dataclasses.replace(
         params.planning, align_lateral_tol_m=10.0, align_lateral_speed_m_s=10.0))
 
@@ -988,6 +1053,27 @@ def test_closing_waits_before_the_flipper_tips_until_the_ball_is_on_the_axis() -
     assert abs(offset_wait) <= params.planning.align_lateral_tol_m
     assert abs(offset_loose) > params.planning.align_lateral_tol_m
     assert t_wait > t_loose
+
+
+def test_a_slow_ball_is_met_at_a_speed_the_hold_can_stop_from() -> None:
+    """contact_speed: v_c for a ball rolling at the robot fast; a slow one is met at its speed
+    less the margin, so the robot moves with its roll at contact; a ball the robot pushes, no
+    faster than the hold (pushing at 0.8 C_rr g) stops the two from within push_stop_s. Closed
+    loop, Table 4's ball (C_rr 0.0036) at rest: met at that speed, not at v_c (0.2 m/s, which
+    the hold would need 7 s to stop from), and the robot stops with it."""
+    pl, v_c = PlanningParams(), 0.2
+    push = 0.8 * 0.0036 * 9.81
+    assert contact_speed(v_c, 1.0, push, pl) == v_c
+    assert contact_speed(v_c, 0.15, push, pl) == pytest.approx(0.15 - pl.receive_margin_m_s)
+    assert contact_speed(v_c, 0.0, push, pl) == pytest.approx(push * pl.push_stop_s)
+    assert contact_speed(v_c, 0.0, 0.0, pl) == pl.soft_contact_m_s
+    params = dataclasses.replace(PARAMS_PRODUCT, ball=BallModel(c_rr=0.0036))
+    run = simulate(Interceptor(params, LIM, mode="planned"), (1.2, 0.0, math.pi, 0, 0, 0),
+                   np.zeros(2), np.zeros(2), 0.0, t_max=10.0)
+    assert run.contact is not None and run.t_done is not None
+    _, rel_speed, bearing, mode_at_contact = run.contact
+    assert mode_at_contact is InterceptionMode.BRAKING
+    assert rel_speed <= push * pl.push_stop_s + 0.01 and abs(bearing) < FLIPPER_HALF_ANGLE
 
 
 def test_closing_closes_on_a_ball_already_within_the_flipper_tips() -> None:
@@ -1010,12 +1096,12 @@ def test_seat_law_brings_a_ball_ahead_of_the_face_onto_it_gently() -> None:
     pl, dt = PlanningParams(), 1e-3
     gap, rate, fastest, t = R_F + 0.07, 0.0, 0.0, 0.0
     while gap > R_F + 1e-3 and t < 2.0:
-        rate += seat_acceleration(gap, rate, R_F, pl) * dt
+        rate += seat_acceleration(gap, rate, R_F, pl.seat_speed_m_s, pl) * dt
         gap += rate * dt
         fastest, t = max(fastest, -rate), t + dt
     assert t < 1.0
     assert fastest <= pl.seat_speed_m_s + 1e-6
-    assert seat_acceleration(R_F, 0.0, R_F, pl) == 0.0  # on the face: nothing to close
+    assert seat_acceleration(R_F, 0.0, R_F, pl.seat_speed_m_s, pl) == 0.0  # on the face: nothing to close
 
 
 def test_planned_hold_seats_a_rolling_ball_short_of_the_face() -> None:
@@ -1030,6 +1116,21 @@ def test_planned_hold_seats_a_rolling_ball_short_of_the_face() -> None:
                          a=ball_acceleration([0.5, 0.0], PARAMS_PRODUCT.ball))
         cmd = ic.step(robot, ball, T)
         assert bool(cmd.a[0] > ball.a[0] + 0.5) is seats, gap  # m/s² relative, towards it
+
+
+def test_planned_hold_stops_seating_a_ball_that_goes_with_the_robot() -> None:
+    """The seat's state held for several ticks: the ball 5 cm short of the face keeps the
+    robot's speed however it is pushed (wedged between the flippers, or on the face with the
+    estimate short of it). Seating it would push the two on; after closing_exit_ticks the hold
+    brakes instead."""
+    ic = Interceptor(PARAMS_PRODUCT, LIM, mode="planned")
+    ic._mode = InterceptionMode.BRAKING
+    robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.3, 0.0], omega=0.0)
+    ball = BallState(p=[R_F + 0.05, 0.0], v=[0.3, 0.0],
+                     a=ball_acceleration([0.3, 0.0], PARAMS_PRODUCT.ball))
+    pushes = [float(ic.step(robot, ball, T).a[0]) > 0.0
+              for _ in range(PARAMS_PRODUCT.planning.closing_exit_ticks + 2)]
+    assert pushes[0] and not pushes[-1]
 
 
 @pytest.mark.parametrize("delta, omega", [(math.pi, 0.0), (1.0, 2.0), (0.2, 3.0), (1.0, -2.0),
