@@ -1638,18 +1638,23 @@ class Interceptor:
     def _free_side(self, p_b: Vector, d: Vector) -> Vector:
         """The side nearest d (unit, from the ball) from which the robot can close on a ball at
         rest: its poses on that side's path, from contact to the farthest target, clear of
-        `_keep_out` (a ball at rest against an obstacle or the wall); d if there is none."""
+        `_keep_out` (a ball at rest against an obstacle or the wall); if there is none, the
+        side whose poses go least far into it (the estimate moves a side that is just free by
+        millimetres in and out)."""
         pl = self.params.planning
         keep_out = self._keep_out()
         u = np.array([self.params.holding_distance_m, *pl.line_targets_m])
         base = math.atan2(d[1], d[0])
+        least: tuple[float, Vector] = (math.inf, d)
         for k in range(_FREE_SIDE_STEPS + 1):
             for sign in ((1.0,) if k == 0 else (1.0, -1.0)):
                 phi = base + sign * k * math.pi / _FREE_SIDE_STEPS
                 e = np.array([math.cos(phi), math.sin(phi)])
-                if np.all(keep_out.excess(p_b + u[:, None] * e) <= 0.0):
+                excess = float(np.max(keep_out.excess(p_b + u[:, None] * e)))
+                if excess <= 0.0:
                     return e
-        return d
+                least = min(least, (excess, e), key=lambda x: x[0])
+        return least[1]
 
     def _fit(self, robot: RobotState, a: Vector, alpha: float, T: float) -> Vector:
         """`a` (robot frame) scaled into α^a_MAX beside α (3.4), and so that the wheel speeds

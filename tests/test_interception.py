@@ -303,6 +303,26 @@ def test_ball_bounces_off_a_static_disc_and_passes_one_it_misses() -> None:
     np.testing.assert_allclose(missed, predict_ball([0.0, 0.0], [1.0, 0.0], tau, model)[0])
 
 
+def test_a_ball_at_rest_with_no_free_side_is_met_from_the_one_that_intrudes_least() -> None:
+    """Batch run 89: a ball at rest 3 cm from an obstacle. Even the side opposite the obstacle
+    has its contact pose a few millimetres inside the obstacle's margin; the robot, south of
+    the ball, closed from where it was and was held off the ball by the obstacle avoider. The
+    side is now the one that goes least far in."""
+    ic = Interceptor(PARAMS_PRODUCT, LIM, mode="planned")
+    centre, radius = np.array([-0.39, 0.0]), 0.25
+    ic._discs = ((centre, radius),)
+    keep_out = ic._keep_out()
+    u = np.array([R_F, *PARAMS_PRODUCT.planning.line_targets_m])
+
+    def intrusion(e: np.ndarray) -> float:
+        return float(np.max(keep_out.excess(u[:, None] * e)))
+
+    south = np.array([0.0, -1.0])
+    assert intrusion(np.array([1.0, 0.0])) > 0.0  # none is free
+    side = ic._free_side(np.zeros(2), south)
+    assert side[0] > math.cos(math.pi / 12) - 1e-9 and intrusion(side) < intrusion(south)
+
+
 def test_a_robot_inside_the_goal_leaves_through_the_mouth_for_a_ball_outside() -> None:
     """Batch run 6: the robot followed the ball into the blue goal, the ball rolled out past the
     side net. Every plan to it from inside crosses that net; the robot leaves through the mouth
