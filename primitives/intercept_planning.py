@@ -336,12 +336,13 @@ class PlanningParams:
       checked within align_margin_m of the stop.
       The flippers are the ball's width apart: a ball met a few cm off the axis hits a tip.
     closing_flat_m: the closing curve meets the ball at v_c over its last closing_flat_m.
-    receive_margin_m_s, push_stop_s, soft_contact_m_s: a ball rolling towards the robot
-      slower than v_c + receive_margin_m_s is met at its own speed less receive_margin_m_s (at
-      contact the robot moves with the ball's roll, and the hold can brake the two), but no
-      slower than the speed the hold, pushing the ball, stops robot and ball from within
-      push_stop_s (pushed, they stop no sooner than the ball would by itself), nor than
-      soft_contact_m_s (`contact_speed`).
+    push_stop_s, receive_margin_m_s, soft_contact_m_s: where the hold, pushing the ball (at
+      0.8 C_rr g: pushed, robot and ball stop no sooner than the ball would by itself), would
+      need more than twice push_stop_s to stop the two from v_c, a slow ball is met more
+      gently (`contact_speed`): one rolling towards the robot slower than v_c +
+      receive_margin_m_s at its own speed less receive_margin_m_s (at contact the robot moves
+      with the ball's roll, and the hold can brake the two), but no slower than the speed the
+      hold stops them from within push_stop_s, nor than soft_contact_m_s.
     closing_entry_m: the closing law takes over no farther than this ahead of the ball.
     closing_turn_rate_rad_s: nor while the robot turns faster than this (its flippers, 0.3 m
       from its centre, would sweep the ball aside).
@@ -756,11 +757,14 @@ def closing_acceleration(u: float, w: float, du: float, dw: float, r_f: float, v
 def contact_speed(v_c: float, ball_speed: float, push_decel: float, prm: PlanningParams
                   ) -> float:
     """The relative speed (m/s) the closing law meets a ball rolling towards the robot at
-    `ball_speed` (m/s, ≤ 0 for one at rest or rolling away) with: v_c, or, for a slow ball, its
-    speed less receive_margin_m_s, but no slower than the hold, pushing at push_decel (m/s²),
-    stops from within push_stop_s, nor than soft_contact_m_s."""
-    return min(v_c, max(prm.soft_contact_m_s, push_decel * prm.push_stop_s,
-                        ball_speed - prm.receive_margin_m_s))
+    `ball_speed` (m/s, ≤ 0 for one at rest or rolling away) with: v_c if the hold, pushing at
+    push_decel (m/s²), stops from it within 2 push_stop_s; else, for a slow ball, its speed
+    less receive_margin_m_s, but no slower than the hold stops from within push_stop_s, nor
+    than soft_contact_m_s."""
+    gentle = push_decel * prm.push_stop_s
+    if v_c <= 2.0 * gentle:
+        return v_c
+    return min(v_c, max(prm.soft_contact_m_s, gentle, ball_speed - prm.receive_margin_m_s))
 
 
 def seat_acceleration(gap: float, gap_rate: float, r_f: float, speed: float,

@@ -1076,9 +1076,11 @@ def test_closing_waits_before_the_flipper_tips_until_the_ball_is_on_the_axis() -
 
 
 def test_a_slow_ball_is_met_at_a_speed_the_hold_can_stop_from() -> None:
-    """contact_speed: v_c for a ball rolling at the robot fast; a slow one is met at its speed
-    less the margin, so the robot moves with its roll at contact; a ball the robot pushes, no
-    faster than the hold (pushing at 0.8 C_rr g) stops the two from within push_stop_s. Closed
+    """contact_speed: v_c for a ball rolling at the robot fast, or for any ball where the hold,
+    pushing at 0.8 C_rr g, stops robot and ball from v_c within 2 push_stop_s (the batch's
+    ball). Else a slow one is met at its speed less the margin, so the robot moves with its
+    roll at contact; a ball the robot pushes, no faster than the hold stops the two from
+    within push_stop_s. Closed
     loop, Table 4's ball (C_rr 0.0036) at rest: met at that speed, not at v_c (0.2 m/s, which
     the hold would need 7 s to stop from), and the robot stops with it."""
     pl, v_c = PlanningParams(), 0.2
@@ -1087,6 +1089,7 @@ def test_a_slow_ball_is_met_at_a_speed_the_hold_can_stop_from() -> None:
     assert contact_speed(v_c, 0.15, push, pl) == pytest.approx(0.15 - pl.receive_margin_m_s)
     assert contact_speed(v_c, 0.0, push, pl) == pytest.approx(push * pl.push_stop_s)
     assert contact_speed(v_c, 0.0, 0.0, pl) == pl.soft_contact_m_s
+    assert contact_speed(v_c, 0.0, 0.8 * 0.015 * 9.81, pl) == v_c  # stopped within 1.7 s
     params = dataclasses.replace(PARAMS_PRODUCT, ball=BallModel(c_rr=0.0036))
     run = simulate(Interceptor(params, LIM, mode="planned"), (1.2, 0.0, math.pi, 0, 0, 0),
                    np.zeros(2), np.zeros(2), 0.0, t_max=10.0)
