@@ -233,9 +233,9 @@ class BallModel:
     """Rolling resistance C_rr (dimensionless) and g (m/s²) of (4.2): deceleration C_rr g. Not
     in the thesis: the field's walls (None: an open plane), the goals' nets, the ball's radius
     (m), and what a bounce off a wall, a net or an obstacle keeps of the ball's velocity across
-    (restitution) and along (tangential) the surface. Measured in the world of `world.model` (a rolling ball,
-    0.4-3 m/s, head-on to 60°, walls and obstacles alike): 0.09-0.47 across, rising with the
-    speed, and 0.83-0.92 along."""
+    (restitution) and along (tangential) the surface. Measured in the world of `world.model`
+    (a rolling ball, 0.4-3 m/s, head-on to 60°, walls and obstacles alike): 0.09-0.47 across,
+    rising with the speed, and 0.83-0.92 along."""
 
     c_rr: float = 0.015
     g_m_s2: float = G_M_S2
