@@ -655,7 +655,9 @@ class InterceptionDiagnostics:
     lam, lambda_min: tracking's λ and its overshoot-free minimum (None outside tracking);
     a_b: the LOS conditioning (None outside IPNG); overshoot_inevitable: tracking found no λ
     both overshoot-free and within limits; t_meet, target: mode "planned"'s t* (s) and the
-    target it plans for (None outside PLANNED); contact: where the robot's centre meets the
+    target it plans for (None outside PLANNED); t_contact: its planned time to contact (s: the
+    plan's t* and closing, or the turn to face the ball from its side if longer; None outside
+    PLANNED); contact: where the robot's centre meets the
     ball, R_f from it along d (mode "planned" from CLOSING on; None otherwise); facing: the
     heading mode "planned" turns the robot to (None in the other modes).
     """
@@ -672,6 +674,7 @@ class InterceptionDiagnostics:
     overshoot_inevitable: bool = False
     t_meet: float | None = None
     target: str | None = None
+    t_contact: float | None = None
     contact: Vector | None = None
     facing: float | None = None
 
@@ -1498,7 +1501,8 @@ class Interceptor:
         a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
         a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
-            **diag, t_meet=plan.t_meet, target=plan.target))
+            **diag, t_meet=plan.t_meet, target=plan.target,
+            t_contact=self._side_time(robot, plan)))
 
     def _approach(self, robot: RobotState, ball: BallState) -> Vector:
         """The side the robot meets the ball from (`Avoidance`'s approach)."""

@@ -441,6 +441,8 @@ def test_the_robot_turns_to_face_a_ball_met_after_its_bounce_from_where_it_comes
         cmd = ic.step(robot, ball, T)
     assert cmd.mode is InterceptionMode.PLANNED and cmd.diagnostics.facing is not None
     assert abs(wrap_angle(cmd.diagnostics.facing + math.pi / 2)) <= math.pi / 4 + 1e-6
+    dg = cmd.diagnostics  # contact after the meeting: the closing (and turn) come on top
+    assert dg.t_meet is not None and dg.t_contact is not None and dg.t_contact > dg.t_meet
 
 
 def test_an_oblique_meeting_leaves_room_beside_the_ball_before_an_obstacle() -> None:
