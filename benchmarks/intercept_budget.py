@@ -27,9 +27,6 @@ from primitives.interception import (BallState, InterceptionParams, Interceptor,
 from primitives.kinematics import B
 from primitives.limits import WheelLimits
 
-T_S = 0.04  # the navigation period (s) of the first tick
-
-
 def promise(run_dir: Path) -> float:
     """The time to contact (s) mode "planned" plans at its first tick from the run's start."""
     run = json.loads((run_dir / "run.json").read_text())
@@ -43,7 +40,8 @@ def promise(run_dir: Path) -> float:
     v_b = np.array(start.ball.velocity)
     ball = BallState(p=start.ball.position, v=v_b, a=ball_acceleration(v_b, params.ball))
     interceptor = Interceptor(params, WheelLimits.from_robot(setup.robot), mode="planned")
-    t_contact = interceptor.step(robot, ball, T_S).diagnostics.t_contact
+    first = interceptor.step(robot, ball, setup.timing.navigation_period_s)
+    t_contact = first.diagnostics.t_contact
     return float("nan") if t_contact is None else t_contact
 
 
