@@ -14,13 +14,15 @@ centre within position_tol_m, its velocity within velocity_tol_m_s), on the robo
 (facing it) and from any side; the ball rolls as in 4.1 (no bounce). Not in it: the ball as an
 obstacle before contact and perception (the robot knows the ball's state from t = 0). IPOPT
 finds a local optimum: three starts (meeting the ball ahead, from behind, from the robot's side),
-the best kept. So t_s is an upper bound on the true minimum time.
+the best kept. So t_s is an upper bound on the true minimum time. `InterceptionOCP` builds the
+problem once, with the start and the ball as parameters, and solves it again warm.
 
 Inputs and outputs in SI units, world frame; no I/O beyond reading the world's model.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -52,16 +54,16 @@ class Optimum:
     headings: np.ndarray
     velocities: np.ndarray
     yaw_rates: np.ndarray
+    iterations: int = 0  # the solver's iterations, over every start it took
 
 
-def _ball(p0: np.ndarray, v0: np.ndarray, c: float, t: ca.MX) -> tuple[ca.MX, ca.MX]:
-    """The ball's position and velocity at t (4.1: decelerating at c along its path)."""
-    s0 = float(np.hypot(*v0))
-    if s0 == 0.0:
-        return ca.DM(p0), ca.DM.zeros(2)
-    u = v0 / s0
+def _ball(p0: ca.MX, v0: ca.MX, c: float, t: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """The ball's position and velocity at t (4.1: decelerating at c along its path; a ball at
+    rest stays)."""
+    s0 = ca.sqrt(ca.sumsqr(v0))
+    u = v0 / ca.fmax(s0, 1e-9)
     tt = ca.fmin(t, s0 / c)
-    return ca.DM(p0) + ca.DM(u) * (s0 * tt - 0.5 * c * tt * tt), ca.DM(u) * (s0 - c * tt)
+    return p0 + u * (s0 * tt - 0.5 * c * tt * tt), u * (s0 - c * tt)
 
 
 @dataclass(frozen=True)
@@ -88,13 +90,10 @@ class Chassis:
                    setup.robot.max_wheel_torque_nm)
 
 
-def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
-                              v_b: np.ndarray, limits: WheelLimits, chassis: Chassis,
-                              params: InterceptionParams, t_guess: float, intervals: int = 40,
-                              funnel_tol_m: float | None = None) -> Optimum:
-    """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world, not
-    turning) to meet the ball at p_b with v_b (m, m/s, world), as in the module docstring;
-    `t_guess` (s) seeds the search.
+class InterceptionOCP:
+    """The minimum-time interception problem of the module docstring, built once: the robot's
+    start and the ball's state are its parameters, so that it can be solved again from a start
+    nearby, warm from the last solution (primal and dual), as a receding horizon would.
 
     With `funnel_tol_m` the flippers are in too: wherever the ball is within the flipper tips'
     reach (`InterceptionParams.flipper_reach_m`) of the robot's centre, it must be in front
@@ -102,34 +101,31 @@ def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_
     beside the robot hits its body); farther out the allowed offset widens by _FUNNEL_SLOPE
     per metre (a smooth stand-in for "anywhere"), checked at the nodes.
     """
-    J = limits.J
-    D, lever = ca.DM(J[:, :2].T), ca.DM(J[:, 2:].T)  # rim forces -> force (robot frame), torque
-    x = ca.MX.sym("x", 6)  # p_x, p_y, θ (world), ṗ_x, ṗ_y, ω
-    F = ca.MX.sym("F", 3)  # the wheels' rim forces (N)
-    c, s = ca.cos(x[2]), ca.sin(x[2])
-    a_robot = ca.mtimes(D, F) / chassis.mass_kg
-    alpha = ca.mtimes(lever, F) / chassis.yaw_inertia_kg_m2
-    f = ca.Function("f", [x, F], [ca.vertcat(x[3], x[4], x[5], c * a_robot[0] - s * a_robot[1],
-                                             s * a_robot[0] + c * a_robot[1], alpha)])
-    v_robot = ca.vertcat(c * x[3] + s * x[4], -s * x[3] + c * x[4])
-    # The wheels' speeds, and their accelerations: J [a_R; α] / r, with a_R = d v_R / dt
-    # = the force's acceleration less ω ẑ × v_R (turning the robot frame).
-    speeds = ca.Function("speeds", [x], [ca.mtimes(ca.DM(J), ca.vertcat(v_robot, x[5]))
-                                         / limits.r_m])
-    a_rel = a_robot - x[5] * ca.vertcat(-v_robot[1], v_robot[0])
-    wheel_acc = ca.mtimes(ca.DM(J), ca.vertcat(a_rel, alpha)) / limits.r_m
-    loads = ca.Function("loads", [x, F], [wheel_acc, limits.r_m * F
-                                          + chassis.wheel_inertia_kg_m2 * wheel_acc])
-    x0 = np.array([*p_r, theta, *v_r, 0.0])
-    best: Optimum | None = None
-    sides = [p_b + v_b * t_guess - p_r]
-    if float(np.hypot(*v_b)) > 0.0:
-        sides += [-v_b, v_b]
-    for side in sides:
-        h = side / max(float(np.hypot(*side)), 1e-9)  # robot-to-ball direction at contact
-        th_T = theta + math.remainder(math.atan2(h[1], h[0]) - theta, 2.0 * math.pi)
+
+    def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
+                 intervals: int = 40, funnel_tol_m: float | None = None) -> None:
+        J = limits.J
+        D, lever = ca.DM(J[:, :2].T), ca.DM(J[:, 2:].T)  # rim forces -> force (robot), torque
+        x = ca.MX.sym("x", 6)  # p_x, p_y, θ (world), ṗ_x, ṗ_y, ω
+        F = ca.MX.sym("F", 3)  # the wheels' rim forces (N)
+        c, s = ca.cos(x[2]), ca.sin(x[2])
+        a_robot = ca.mtimes(D, F) / chassis.mass_kg
+        alpha = ca.mtimes(lever, F) / chassis.yaw_inertia_kg_m2
+        f = ca.Function("f", [x, F], [ca.vertcat(x[3], x[4], x[5],
+                                                 c * a_robot[0] - s * a_robot[1],
+                                                 s * a_robot[0] + c * a_robot[1], alpha)])
+        v_robot = ca.vertcat(c * x[3] + s * x[4], -s * x[3] + c * x[4])
+        # The wheels' speeds, and their accelerations: J [a_R; α] / r, with a_R = d v_R / dt
+        # = the force's acceleration less ω ẑ × v_R (turning the robot frame).
+        speeds = ca.Function("speeds", [x], [ca.mtimes(ca.DM(J), ca.vertcat(v_robot, x[5]))
+                                             / limits.r_m])
+        a_rel = a_robot - x[5] * ca.vertcat(-v_robot[1], v_robot[0])
+        wheel_acc = ca.mtimes(ca.DM(J), ca.vertcat(a_rel, alpha)) / limits.r_m
+        loads = ca.Function("loads", [x, F], [wheel_acc, limits.r_m * F
+                                              + chassis.wheel_inertia_kg_m2 * wheel_acc])
         opti = ca.Opti()
         X, U, T = opti.variable(6, intervals + 1), opti.variable(3, intervals), opti.variable()
+        x0, p_b, v_b = opti.parameter(6), opti.parameter(2), opti.parameter(2)
         dt = T / intervals
         for k in range(intervals):  # RK4 multiple shooting, forces held over each interval
             k1 = f(X[:, k], U[:, k])
@@ -145,9 +141,10 @@ def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_
                                          limits.omega_max_rad_s))
         opti.subject_to(X[:, 0] == x0)
         opti.subject_to(opti.bounded(0.05, T, 60.0))
+        decel = params.ball.deceleration_m_s2
         if funnel_tol_m is not None:
             for k in range(1, intervals + 1):
-                pb_k, _ = _ball(p_b, v_b, params.ball.deceleration_m_s2, k * dt)
+                pb_k, _ = _ball(p_b, v_b, decel, k * dt)
                 g = pb_k - X[:2, k]
                 ck, sk = ca.cos(X[2, k]), ca.sin(X[2, k])
                 q_x, q_y = ck * g[0] + sk * g[1], -sk * g[0] + ck * g[1]
@@ -155,33 +152,85 @@ def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_
                                               - params.flipper_reach_m)
                 opti.subject_to(q_y ** 2 <= (funnel_tol_m + out) ** 2)
                 opti.subject_to(q_x >= params.holding_distance_m - out)
-        pb, vb = _ball(p_b, v_b, params.ball.deceleration_m_s2, T)
+        pb, vb = _ball(p_b, v_b, decel, T)
         xT = X[:, intervals]
         head = ca.vertcat(ca.cos(xT[2]), ca.sin(xT[2]))
         opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb) <= params.position_tol_m**2)
         opti.subject_to(ca.sumsqr(xT[3:5] - vb) <= params.velocity_tol_m_s**2)
         opti.minimize(T)
-        end = p_b + v_b * t_guess - params.d_i_m * h
-        w = np.linspace(0.0, 1.0, intervals + 1)
-        opti.set_initial(T, t_guess)
-        for i in range(2):
-            opti.set_initial(X[i, :], p_r[i] + w * (end[i] - p_r[i]))
-            opti.set_initial(X[3 + i, :], (end[i] - p_r[i]) / t_guess)
-        opti.set_initial(X[2, :], theta + w * (th_T - theta))
-        opti.set_initial(X[5, :], (th_T - theta) / t_guess)
-        opti.set_initial(U, 0.0)
-        opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 1000,
-                                                     "sb": "yes"})
-        try:
-            sol = opti.solve()
-        except RuntimeError:  # this start did not converge
-            continue
-        t_opt = float(sol.value(T))
-        if best is None or t_opt < best.t_s:
-            xs = np.asarray(sol.value(X))
-            best = Optimum(t_opt, np.linspace(0.0, t_opt, intervals + 1), xs[:2].T, xs[2],
-                           xs[3:5].T, xs[5])
-    if best is None:
-        none = np.empty(0)
-        return Optimum(math.inf, none, none.reshape(0, 2), none, none.reshape(0, 2), none)
-    return best
+        opti.solver("ipopt", {"print_time": False},
+                    {"print_level": 0, "max_iter": 1000, "sb": "yes",
+                     "warm_start_init_point": "yes"})
+        self._opti, self._X, self._U, self._T = opti, X, U, T
+        self._x0, self._p_b, self._v_b = x0, p_b, v_b
+        self._intervals, self._d_i = intervals, params.d_i_m
+        self._last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
+
+    def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
+              v_b: np.ndarray, t_guess: float, warm: bool = False) -> Optimum:
+        """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world, not
+        turning) to meet the ball at p_b with v_b (m, m/s, world). Cold, from three starts
+        (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s) seeds them),
+        the best kept; `warm`, from the last solution alone (a cold solve if there is none)."""
+        opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
+        opti.set_value(self._x0, [*p_r, theta, *v_r, 0.0])
+        opti.set_value(self._p_b, p_b)
+        opti.set_value(self._v_b, v_b)
+        if warm and self._last is not None:
+            starts: list[np.ndarray | None] = [None]
+        else:
+            starts = [p_b + v_b * t_guess - p_r]
+            if float(np.hypot(*v_b)) > 0.0:
+                starts += [-v_b, v_b]
+        best: Optimum | None = None
+        iterations = 0
+        for side in starts:
+            if side is None:
+                assert self._last is not None
+                xs, us, t_last, lam = self._last
+                opti.set_initial(X, xs)
+                opti.set_initial(U, us)
+                opti.set_initial(T, t_last)
+                opti.set_initial(opti.lam_g, lam)
+            else:
+                h = side / max(float(np.hypot(*side)), 1e-9)  # robot-to-ball direction, contact
+                th_T = theta + math.remainder(math.atan2(h[1], h[0]) - theta, 2.0 * math.pi)
+                end = p_b + v_b * t_guess - self._d_i * h
+                w = np.linspace(0.0, 1.0, N + 1)
+                opti.set_initial(T, t_guess)
+                for i in range(2):
+                    opti.set_initial(X[i, :], p_r[i] + w * (end[i] - p_r[i]))
+                    opti.set_initial(X[3 + i, :], (end[i] - p_r[i]) / t_guess)
+                opti.set_initial(X[2, :], theta + w * (th_T - theta))
+                opti.set_initial(X[5, :], (th_T - theta) / t_guess)
+                opti.set_initial(U, 0.0)
+                opti.set_initial(opti.lam_g, 0.0)
+            try:
+                sol = opti.solve()
+            except RuntimeError:  # this start did not converge
+                iterations += int(opti.debug.stats()["iter_count"])
+                continue
+            iterations += int(sol.stats()["iter_count"])
+            t_opt = float(sol.value(T))
+            if best is None or t_opt < best.t_s:
+                xs = np.asarray(sol.value(X))
+                self._last = (xs, np.asarray(sol.value(U)), t_opt,
+                              np.asarray(sol.value(opti.lam_g)))
+                best = Optimum(t_opt, np.linspace(0.0, t_opt, N + 1), xs[:2].T, xs[2],
+                               xs[3:5].T, xs[5], iterations)
+        if best is None:
+            none = np.empty(0)
+            return Optimum(math.inf, none, none.reshape(0, 2), none, none.reshape(0, 2), none,
+                           iterations)
+        return dataclasses.replace(best, iterations=iterations)
+
+
+def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
+                              v_b: np.ndarray, limits: WheelLimits, chassis: Chassis,
+                              params: InterceptionParams, t_guess: float, intervals: int = 40,
+                              funnel_tol_m: float | None = None) -> Optimum:
+    """`InterceptionOCP.solve`, cold, for one start: the least time (s) for the robot at p_r
+    (m), θ (rad), moving at v_r (m/s, world, not turning) to meet the ball at p_b with v_b (m,
+    m/s, world); `t_guess` (s) seeds the search; `funnel_tol_m` as in `InterceptionOCP`."""
+    return InterceptionOCP(limits, chassis, params, intervals, funnel_tol_m).solve(
+        p_r, theta, v_r, p_b, v_b, t_guess)
