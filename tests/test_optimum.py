@@ -10,9 +10,10 @@ import pytest
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
-from mermaid_lite.optimum import Chassis, Optimum, time_optimal_interception
+from mermaid_lite.optimum import Chassis, InterceptionOCP, Optimum, time_optimal_interception
 from mermaid_lite.scenario import load_scenario
-from primitives.interception import BallState, InterceptionParams, RobotState, min_intercept_time
+from primitives.interception import (BallState, InterceptionParams, RobotState, min_intercept_time,
+                                     predict_ball)
 from primitives.limits import WheelLimits
 
 ROBOT = RobotConfig()
@@ -75,3 +76,19 @@ def test_the_motor_torque_limits_the_acceleration(chassis) -> None:
     gap = BALL_AHEAD[0] - PARAMS.d_i_m - PARAMS.position_tol_m
     assert opt.t_s >= 2.0 * math.sqrt(gap / a_force) - 0.01
     assert opt.t_s > _to_ball_at_rest(0.0, chassis).t_s * 1.5
+
+
+def test_a_warm_solve_from_one_period_along_the_solution_keeps_the_meeting(chassis) -> None:
+    """Table 4's start: moved one 40 ms period along its own solution (and the ball rolled on),
+    the problem built once solves again warm in a few iterations, to the same meeting time."""
+    ocp = InterceptionOCP(LIM, chassis, PARAMS, intervals=20)
+    p_b, v_b = np.array([-1.2475, -3.2475]), np.array([0.7, 0.7])
+    cold = ocp.solve(np.array([-2.0, -2.0]), 0.0, np.zeros(2), p_b, v_b, t_guess=2.0)
+    h = 0.04
+    at = [np.interp(h, cold.times, cold.positions[:, i]) for i in range(2)]
+    v = [np.interp(h, cold.times, cold.velocities[:, i]) for i in range(2)]
+    path, speed = predict_ball(p_b, v_b, np.array([h]), PARAMS.ball)
+    warm = ocp.solve(np.array(at), float(np.interp(h, cold.times, cold.headings)), np.array(v),
+                     path[0], speed[0], t_guess=2.0, warm=True)
+    assert warm.t_s + h == pytest.approx(cold.t_s, abs=0.02)
+    assert warm.iterations < cold.iterations / 3
