@@ -24,11 +24,13 @@ from primitives.kinematics import B
 from primitives.limits import WheelLimits
 
 
-def _state_at(opt: Optimum, t: float) -> tuple[np.ndarray, float, np.ndarray]:
-    """The solution's position (m), heading (rad) and velocity (m/s) at t (s), interpolated."""
+def _state_at(opt: Optimum, t: float) -> tuple[np.ndarray, float, np.ndarray, float]:
+    """The solution's position (m), heading (rad), velocity (m/s) and yaw rate (rad/s) at t (s),
+    interpolated."""
     p = np.array([np.interp(t, opt.times, opt.positions[:, i]) for i in range(2)])
     v = np.array([np.interp(t, opt.times, opt.velocities[:, i]) for i in range(2)])
-    return p, float(np.interp(t, opt.times, opt.headings)), v
+    return (p, float(np.interp(t, opt.times, opt.headings)), v,
+            float(np.interp(t, opt.times, opt.yaw_rates)))
 
 
 def main() -> None:
@@ -46,10 +48,10 @@ def main() -> None:
     x, y, theta = start.robot.pose
     p, v = np.array([x, y]), B(theta) @ np.array(start.robot.velocity[:2])
     p_b, v_b = np.array(start.ball.position), np.array(start.ball.velocity)
-    walls, elapsed = [], 0.0
+    omega, walls, elapsed = start.robot.velocity[2], [], 0.0
     for step in range(args.steps + 1):
         t0 = time.perf_counter()
-        opt = ocp.solve(p, theta, v, p_b, v_b, t_guess=2.0, warm=step > 0)
+        opt = ocp.solve(p, theta, v, p_b, v_b, t_guess=2.0, warm=step > 0, omega=omega)
         wall = time.perf_counter() - t0
         print(f"{'cold' if step == 0 else 'warm'} {1e3 * wall:6.0f} ms  {opt.iterations:3d} it"
               f"  t* {opt.t_s:.3f} s  meets at {elapsed + opt.t_s:.3f} s")
@@ -57,7 +59,7 @@ def main() -> None:
             walls.append(wall)
         if not np.isfinite(opt.t_s) or opt.t_s <= period:
             break
-        p, theta, v = _state_at(opt, period)
+        p, theta, v, omega = _state_at(opt, period)
         path, speed = predict_ball(p_b, v_b, np.array([period]), params.ball)
         p_b, v_b, elapsed = path[0], speed[0], elapsed + period
     if walls:

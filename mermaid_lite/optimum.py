@@ -167,13 +167,15 @@ class InterceptionOCP:
         self._last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
     def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
-              v_b: np.ndarray, t_guess: float, warm: bool = False) -> Optimum:
-        """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world, not
-        turning) to meet the ball at p_b with v_b (m, m/s, world). Cold, from three starts
-        (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s) seeds them),
-        the best kept; `warm`, from the last solution alone (a cold solve if there is none)."""
+              v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0
+              ) -> Optimum:
+        """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world) and
+        turning at `omega` (rad/s) to meet the ball at p_b with v_b (m, m/s, world). Cold, from
+        three starts (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s)
+        seeds them), the best kept; `warm`, from the last solution alone (a cold solve if there
+        is none)."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
-        opti.set_value(self._x0, [*p_r, theta, *v_r, 0.0])
+        opti.set_value(self._x0, [*p_r, theta, *v_r, omega])
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
         if warm and self._last is not None:

@@ -89,6 +89,7 @@ def test_a_warm_solve_from_one_period_along_the_solution_keeps_the_meeting(chass
     v = [np.interp(h, cold.times, cold.velocities[:, i]) for i in range(2)]
     path, speed = predict_ball(p_b, v_b, np.array([h]), PARAMS.ball)
     warm = ocp.solve(np.array(at), float(np.interp(h, cold.times, cold.headings)), np.array(v),
-                     path[0], speed[0], t_guess=2.0, warm=True)
+                     path[0], speed[0], t_guess=2.0, warm=True,
+                     omega=float(np.interp(h, cold.times, cold.yaw_rates)))
     assert warm.t_s + h == pytest.approx(cold.t_s, abs=0.02)
     assert warm.iterations < cold.iterations / 3
