@@ -7,11 +7,16 @@ each solve's wall time, IPOPT iterations and t*, with the meeting time it predic
 steady if the plan holds), and the wall times' median, p90 and maximum against the period.
 
     .venv/bin/python benchmarks/intercept_ocp_warm.py [--intervals 20] [--steps 25]
+        [--ahead 0.5 --closing 0.35]
+
+With --ahead and --closing the meeting is the start of mode planned's closing law instead: the
+ball that far ahead of the robot's centre (m), the robot closing on it at that speed (m/s).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -37,14 +42,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--intervals", type=int, default=20, help="shooting intervals N")
     ap.add_argument("--steps", type=int, default=25, help="warm re-solves, one per period")
+    ap.add_argument("--ahead", type=float, help="the ball this far ahead at the meeting (m; "
+                    "default d_i)")
+    ap.add_argument("--closing", type=float, default=0.0,
+                    help="closing on the ball at this speed at the meeting (m/s)")
     args = ap.parse_args()
     setup = load_scenario(SCENARIOS / "intercept_table4.toml")
     start = setup.scenario
     assert start.ball is not None
     params = InterceptionParams.from_config(setup.robot, setup.ball)
+    if args.ahead is not None:
+        params = dataclasses.replace(params, d_i_m=args.ahead)
     period = setup.timing.navigation_period_s
     ocp = InterceptionOCP(WheelLimits.from_robot(setup.robot), Chassis.of_world(setup), params,
-                          args.intervals)
+                          args.intervals, closing_m_s=args.closing)
     x, y, theta = start.robot.pose
     p, v = np.array([x, y]), B(theta) @ np.array(start.robot.velocity[:2])
     p_b, v_b = np.array(start.ball.position), np.array(start.ball.velocity)

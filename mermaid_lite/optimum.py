@@ -60,8 +60,8 @@ class Optimum:
 def _ball(p0: ca.MX, v0: ca.MX, c: float, t: ca.MX) -> tuple[ca.MX, ca.MX]:
     """The ball's position and velocity at t (4.1: decelerating at c along its path; a ball at
     rest stays)."""
-    s0 = ca.sqrt(ca.sumsqr(v0))
-    u = v0 / ca.fmax(s0, 1e-9)
+    s0 = ca.sqrt(ca.sumsqr(v0) + 1e-18)  # smooth at rest: the solver differentiates it
+    u = v0 / s0
     tt = ca.fmin(t, s0 / c)
     return p0 + u * (s0 * tt - 0.5 * c * tt * tt), u * (s0 - c * tt)
 
@@ -99,11 +99,14 @@ class InterceptionOCP:
     reach (`InterceptionParams.flipper_reach_m`) of the robot's centre, it must be in front
     of the robot and within funnel_tol_m of its axis (a ball met off the axis hits a tip, one
     beside the robot hits its body); farther out the allowed offset widens by _FUNNEL_SLOPE
-    per metre (a smooth stand-in for "anywhere"), checked at the nodes.
+    per metre (a smooth stand-in for "anywhere"), checked at the nodes. With `closing_m_s` the
+    robot meets the ball closing on it at that speed (m/s) along its axis, not at rest
+    relative to it: the start of a closing law (`params.d_i_m` then sets how far ahead).
     """
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
-                 intervals: int = 40, funnel_tol_m: float | None = None) -> None:
+                 intervals: int = 40, funnel_tol_m: float | None = None,
+                 closing_m_s: float = 0.0) -> None:
         J = limits.J
         D, lever = ca.DM(J[:, :2].T), ca.DM(J[:, 2:].T)  # rim forces -> force (robot), torque
         x = ca.MX.sym("x", 6)  # p_x, p_y, θ (world), ṗ_x, ṗ_y, ω
@@ -156,7 +159,8 @@ class InterceptionOCP:
         xT = X[:, intervals]
         head = ca.vertcat(ca.cos(xT[2]), ca.sin(xT[2]))
         opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb) <= params.position_tol_m**2)
-        opti.subject_to(ca.sumsqr(xT[3:5] - vb) <= params.velocity_tol_m_s**2)
+        opti.subject_to(ca.sumsqr(xT[3:5] - vb - closing_m_s * head)
+                        <= params.velocity_tol_m_s**2)
         opti.minimize(T)
         opti.solver("ipopt", {"print_time": False},
                     {"print_level": 0, "max_iter": 1000, "sb": "yes",

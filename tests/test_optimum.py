@@ -93,3 +93,15 @@ def test_a_warm_solve_from_one_period_along_the_solution_keeps_the_meeting(chass
                      omega=float(np.interp(h, cold.times, cold.yaw_rates)))
     assert warm.t_s + h == pytest.approx(cold.t_s, abs=0.02)
     assert warm.iterations < cold.iterations / 3
+
+
+def test_a_meeting_with_a_closing_speed_ends_moving_at_the_ball_along_the_axis(chassis) -> None:
+    """The start of a closing law: the ball at rest 0.5 m ahead of the robot's centre at the
+    end, the robot closing on it at 0.35 m/s along its axis (within velocity_tol_m_s)."""
+    params = dataclasses.replace(PARAMS, d_i_m=0.5)
+    opt = InterceptionOCP(LIM, chassis, params, intervals=20, closing_m_s=0.35).solve(
+        np.zeros(2), 0.0, np.zeros(2), BALL_AHEAD, np.zeros(2), t_guess=2.0)
+    head = np.array([math.cos(opt.headings[-1]), math.sin(opt.headings[-1])])
+    assert np.hypot(*(opt.positions[-1] + 0.5 * head - BALL_AHEAD)) <= PARAMS.position_tol_m + 1e-3
+    assert np.hypot(*(opt.velocities[-1] - 0.35 * head)) <= PARAMS.velocity_tol_m_s + 1e-3
+    assert opt.velocities[-1] @ head > 0.2  # moving on towards the ball
