@@ -24,8 +24,8 @@ import numpy as np
 from mermaid_lite.scenario import load_scenario
 from primitives.interception import (BallState, InterceptionParams, Interceptor, RobotState,
                                      ball_acceleration)
-from primitives.kinematics import B
 from primitives.limits import WheelLimits
+
 
 def promise(run_dir: Path) -> float:
     """The time to contact (s) mode "planned" plans at its first tick from the run's start."""
@@ -35,7 +35,7 @@ def promise(run_dir: Path) -> float:
     assert start.ball is not None
     params = InterceptionParams.from_config(setup.robot, setup.ball, setup.field)
     x, y, theta = start.robot.pose
-    robot = RobotState(p=[x, y], theta=theta, v=B(theta) @ np.array(start.robot.velocity[:2]),
+    robot = RobotState(p=[x, y], theta=theta, v=start.robot.velocity_world,
                        omega=start.robot.velocity[2])
     v_b = np.array(start.ball.velocity)
     ball = BallState(p=start.ball.position, v=v_b, a=ball_acceleration(v_b, params.ball))

@@ -25,7 +25,6 @@ from mermaid_lite.experiments import SCENARIOS
 from mermaid_lite.optimum import Chassis, InterceptionOCP, Optimum
 from mermaid_lite.scenario import load_scenario
 from primitives.interception import InterceptionParams, predict_ball
-from primitives.kinematics import B
 from primitives.limits import WheelLimits
 
 
@@ -57,7 +56,7 @@ def main() -> None:
     ocp = InterceptionOCP(WheelLimits.from_robot(setup.robot), Chassis.of_world(setup), params,
                           args.intervals, closing_m_s=args.closing)
     x, y, theta = start.robot.pose
-    p, v = np.array([x, y]), B(theta) @ np.array(start.robot.velocity[:2])
+    p, v = np.array([x, y]), np.array(start.robot.velocity_world)
     p_b, v_b = np.array(start.ball.position), np.array(start.ball.velocity)
     omega, walls, elapsed = start.robot.velocity[2], [], 0.0
     for step in range(args.steps + 1):

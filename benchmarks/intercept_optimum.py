@@ -29,7 +29,6 @@ from mermaid_lite.experiments import SCENARIOS
 from mermaid_lite.optimum import Chassis, time_optimal_interception
 from mermaid_lite.scenario import load_scenario
 from primitives.interception import InterceptionParams
-from primitives.kinematics import B
 from primitives.limits import WheelLimits
 
 SCENARIO = SCENARIOS / BATCHES["intercept"].scenario
@@ -57,10 +56,10 @@ def _solve(job: tuple[int, Case, Chassis]) -> tuple[int, float, float, float]:
     params = InterceptionParams.from_config(robot, ball)
     start = load_scenario(SCENARIO, case.overrides).scenario
     assert start.ball is not None
-    pose, v_robot = np.array(start.robot.pose), np.array(start.robot.velocity[:2])
+    pose, v_robot = np.array(start.robot.pose), np.array(start.robot.velocity_world)
     p_b, v_b = np.array(start.ball.position), np.array(start.ball.velocity)
     bound = case.facts["bound_s"]
-    args = (pose[:2], float(pose[2]), B(pose[2]) @ v_robot, p_b, v_b, limits, chassis, params,
+    args = (pose[:2], float(pose[2]), v_robot, p_b, v_b, limits, chassis, params,
             1.5 * bound + 0.5)
     free = time_optimal_interception(*args)
     funnel = time_optimal_interception(*args, funnel_tol_m=FUNNEL_TOL_M)

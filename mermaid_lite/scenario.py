@@ -48,6 +48,13 @@ class RobotStart(_Section, kw_only=True):
     pose: Vec3  # x, y (m), theta (rad), world frame
     velocity: Vec3 = (0.0, 0.0, 0.0)  # vx, vy (m/s) robot frame, omega (rad/s)
 
+    @property
+    def velocity_world(self) -> tuple[float, float]:
+        """The start's linear velocity (m/s) in the world frame."""
+        c, s = math.cos(self.pose[2]), math.sin(self.pose[2])
+        vx, vy = self.velocity[0], self.velocity[1]
+        return (c * vx - s * vy, s * vx + c * vy)
+
 
 class Goal(_Section, kw_only=True):
     """A posture (`pose`) or, where the heading does not matter, a `position` (world frame)."""
