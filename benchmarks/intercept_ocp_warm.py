@@ -1,6 +1,6 @@
 """How fast the time-optimal interception re-solves warm, as a receding horizon would.
 
-From Table 4's start it solves `mermaid_lite.optimum.InterceptionOCP` cold, then, every
+From Table 4's start it solves `primitives.intercept_optimal.InterceptionOCP` cold, then, every
 navigation period, moves the robot along the last solution (its state one period in), rolls the
 ball on by the model of 4.1 and solves again from the last solution (primal and dual). It prints
 each solve's wall time, IPOPT iterations and t*, with the meeting time it predicts (elapsed + t*,
@@ -21,9 +21,10 @@ import time
 
 import numpy as np
 
+from mermaid_lite.chassis import chassis_of
 from mermaid_lite.experiments import SCENARIOS
-from mermaid_lite.optimum import Chassis, InterceptionOCP, Optimum
 from mermaid_lite.scenario import load_scenario
+from primitives.intercept_optimal import InterceptionOCP, Optimum
 from primitives.interception import InterceptionParams, predict_ball
 from primitives.limits import WheelLimits
 
@@ -53,7 +54,7 @@ def main() -> None:
     if args.ahead is not None:
         params = dataclasses.replace(params, d_i_m=args.ahead)
     period = setup.timing.navigation_period_s
-    ocp = InterceptionOCP(WheelLimits.from_robot(setup.robot), Chassis.of_world(setup), params,
+    ocp = InterceptionOCP(WheelLimits.from_robot(setup.robot), chassis_of(setup.robot), params,
                           args.intervals, closing_m_s=args.closing)
     x, y, theta = start.robot.pose
     p, v = np.array([x, y]), np.array(start.robot.velocity_world)

@@ -1,7 +1,7 @@
 """The batch's interceptions against their time-optimal solutions.
 
 For the cases of `mermaid-lite batch intercept` without a bounce (same --runs and --seed, so
-the same cases) it solves the time-optimal interception (`mermaid_lite.optimum`: the rigid
+the same cases) it solves the time-optimal interception (`primitives.intercept_optimal`: the rigid
 chassis with its wheels' torque, acceleration and speed limits, turning included) and prints
 the optimum, free and with the flippers' funnel, over the batch's minimum-time bound and, given
 the batch's results.csv (one or more), each successful run's time to possession over both.
@@ -24,10 +24,11 @@ import numpy as np
 from tqdm import tqdm
 
 from mermaid_lite.batch import BATCHES, Case, intercept_cases
+from mermaid_lite.chassis import chassis_of
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
-from mermaid_lite.optimum import Chassis, time_optimal_interception
 from mermaid_lite.scenario import load_scenario
+from primitives.intercept_optimal import Chassis, time_optimal_interception
 from primitives.interception import InterceptionParams
 from primitives.limits import WheelLimits
 
@@ -105,7 +106,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="solver processes")
     args = ap.parse_args()
     achieved = _times(args.results)
-    chassis = Chassis.of_world(load_scenario(SCENARIO))
+    chassis = chassis_of(load_scenario(SCENARIO).robot)
     jobs = [(i, c, chassis) for i, c in enumerate(intercept_cases(args.runs, args.seed, "planned"))
             if not c.facts["bounce"]]
     with ProcessPoolExecutor(args.jobs) as pool:

@@ -382,7 +382,7 @@ class BatchKind:
 
 BATCHES = {
     "intercept": BatchKind("intercept_table4.toml", intercept_cases,
-                           ("planned", "ipng", "tracking"),
+                           ("planned", "optimal", "ipng", "tracking"),
                            intercept_row, intercept_summary,
                            "time to possession / minimum-time bound"),
     "avoid": BatchKind("avoid_figure32.toml", avoid_cases, ("thesis", "potential"),

@@ -173,7 +173,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         variants=tuple(Variant(f"{scenario.removesuffix('.toml').replace('_', ' ')}, {mode}",
                                overrides=(f"intercept.mode={mode}",), scenario=scenario)
                        for scenario in ("intercept_table4.toml", "intercept_table4_obstacle.toml")
-                       for mode in ("planned", "ipng", "tracking")),
+                       for mode in ("planned", "optimal", "ipng", "tracking")),
         columns=(Column("possession (s)", lambda m: _fmt(m.get("time_s"))),
                  Column("stopped with ball (s)", lambda m: _fmt(m.get("stopped_s"))),
                  Column("t_S1 (s)", _switch("ipng")),

@@ -119,9 +119,10 @@ class TrackParams(_Section, kw_only=True):
 class InterceptParams(_Section, kw_only=True):
     """Ball interception (4.2) and what counts as possession (issue metrics)."""
 
-    # planned: near time-optimal re-planning (ours); ipng: the thesis' scheme (figure 16);
-    # tracking: the thesis' tracking-only baseline
-    mode: Literal["planned", "ipng", "tracking"] = "planned"
+    # planned: near time-optimal re-planning (ours); optimal: planned with the time-optimal
+    # approach solved every tick (ours); ipng: the thesis' scheme (figure 16); tracking: the
+    # thesis' tracking-only baseline
+    mode: Literal["planned", "optimal", "ipng", "tracking"] = "planned"
     possession_margin_m: Positive = 0.03  # ball centre within R_f + this of the robot centre
     relative_speed_m_s: Positive = 0.3  # ball and robot moving together below this
     hold_s: Positive = 0.5  # possession must last this long

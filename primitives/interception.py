@@ -95,11 +95,12 @@ closing_entry_m and facing the ball, the closing law brings the ball in at v_c (
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -110,6 +111,7 @@ from primitives.intercept_planning import (
     KeepOut,
     PlanningParams,
     closing_acceleration,
+    closing_time,
     contact_speed,
     on_closing_curve,
     plan_approach,
@@ -126,6 +128,9 @@ from primitives.orientation import (
     orientation_torque,
 )
 
+if TYPE_CHECKING:
+    from primitives.intercept_optimal import ApproachStep, RecedingApproach
+
 G_M_S2 = 9.81  # g of (4.2)
 _TINY = 1e-12
 # Samples of λ when no λ fits the wheels: the one with the smallest peak wheel value is used.
@@ -141,6 +146,9 @@ _SHAPER_SHARE = 0.8
 _FREE_SIDE_STEPS = 12
 # Of C_rr g, the most the hold brakes at while it pushes the ball (harder, the ball rolls off).
 _PUSHING_SHARE = 0.8
+# Mode "optimal": the ball predicted with its bounces this far from its free roll (m) leaves
+# the problem's path, which planned's planner then takes over from.
+_FREE_ROLL_TOL_M = 0.01
 
 
 def _vec(x: ArrayLike) -> Vector:
@@ -1163,7 +1171,12 @@ class Interceptor:
     mode="tracking" is the thesis' tracking-only baseline: TRACKING, BRAKING, DONE.
     The orientation follows λ(t), the bearing of the ball, throughout (condition 4).
     mode="planned" (module docstring): PLANNED, CLOSING, BRAKING (the hold), DONE, back to
-    PLANNED if CLOSING leaves the ball's path or the ball is lost.
+    PLANNED if CLOSING leaves the ball's path or the ball is lost. mode="optimal" is mode
+    "planned" with `approach` (`primitives.intercept_optimal.RecedingApproach`) planning the
+    way to the closing law's start while PLANNED: the time-optimal path, solved again every
+    tick, its first accelerations (a and α) the command; planned's own planner takes over for a
+    tick whose path the ball leaves (a bounce) or that runs into the keep-out, or if the solve
+    fails.
 
     `avoid`, if given, is the ball-avoidance block of figure 12 (section 5.5, (5.20)-(5.21)):
     it maps the world acceleration of TRACKING, IPNG and PLANNED to a safe one (not in CLOSING
@@ -1173,17 +1186,24 @@ class Interceptor:
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
-                 mode: Literal["ipng", "tracking", "planned"] = "ipng",
-                 avoid: Avoidance | None = None) -> None:
-        if mode not in ("ipng", "tracking", "planned"):
-            raise ValueError(f"mode must be 'ipng', 'tracking' or 'planned', got {mode!r}")
+                 mode: Literal["ipng", "tracking", "planned", "optimal"] = "ipng",
+                 avoid: Avoidance | None = None, approach: RecedingApproach | None = None
+                 ) -> None:
+        if mode not in ("ipng", "tracking", "planned", "optimal"):
+            raise ValueError("mode must be 'ipng', 'tracking', 'planned' or 'optimal',"
+                             f" got {mode!r}")
+        if (mode == "optimal") != (approach is not None):
+            raise ValueError("mode 'optimal' needs an approach, and only it takes one")
         if params.braking_decel > limits.guaranteed_linear_accel(params.angular_share):
             raise ValueError("K exceeds the linear acceleration the wheels guarantee")
         self.params = params
         self.limits = limits
         self.use_ipng = mode == "ipng"
-        self.planned = mode == "planned"
+        self.planned = mode in ("planned", "optimal")
         self.avoid = avoid
+        self.approach = approach
+        # The ball of `approach`'s problem: rolling freely, no walls, no nets.
+        self._free_ball = dataclasses.replace(params.ball, walls=None, nets=())
         self._alpha_limit = limits.angular_accel_for_share(params.angular_share)
         self._shaped_alpha = _SHAPER_SHARE * self._alpha_limit  # the bearing shaper's |α|
         self.initialise()
@@ -1210,6 +1230,8 @@ class Interceptor:
         self._target: str | None = None  # mode "planned": the target planned for last
         self._side = 0.0  # mode "planned": the side a rolling ball is met from, d turned by it
         self._discs: tuple[Disc, ...] = ()  # the static obstacles of this tick
+        if self.approach is not None:
+            self.approach.reset()
 
     @property
     def mode(self) -> InterceptionMode:
@@ -1377,9 +1399,12 @@ class Interceptor:
         r = robot.p - ball.p
         gap = float(np.hypot(*r))
         d = self._approach_direction(robot, ball, gap)
-        plan = None
+        plan, optimal = None, None
         if self._mode is InterceptionMode.PLANNED:
-            plan = self._choose_side(robot, ball, d, T)
+            optimal = self._optimal(robot, ball, d)
+            plan = optimal[1] if optimal is not None else self._choose_side(robot, ball, d, T)
+        elif self.approach is not None:  # back to PLANNED later: from a fresh, cold solve
+            self.approach.reset()
         if not self._direction_moving:  # a ball at rest is closed on along the robot's bearing
             self._side = 0.0
         d = B(self._side) @ d
@@ -1416,6 +1441,9 @@ class Interceptor:
         target = OrientationReference(math.atan2(-face[1], -face[0]) if mode is M.PLANNED
                                       else (self._bearing_filtered or 0.0))
         alpha, bearing = self._orient(robot, ball, T, target, pl.turn_coupling_m_s2)
+        if optimal is not None:  # its α goes with its a
+            wheels_alone = lim.angular_accel_for_share(1.0)
+            alpha = float(np.clip(optimal[0].alpha, -wheels_alone, wheels_alone))
         heading_error = wrap_angle(robot.theta - bearing)
         if mode in (M.BRAKING, M.DONE):  # a ball beside the face, not between the flippers
             off = abs(heading_error) > pl.hold_bearing_tol_rad
@@ -1503,6 +1531,35 @@ class Interceptor:
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target,
             t_contact=self._side_time(robot, plan)))
+
+    def _optimal(self, robot: RobotState, ball: BallState, d: Vector
+                 ) -> tuple[ApproachStep, ApproachPlan] | None:
+        """Mode "optimal": `approach`'s step as an `ApproachPlan` (side set from it), or None
+        if there is no approach, the solve failed, the ball leaves the problem's free roll
+        (bounces) before contact, or the robot's path goes farther into `_keep_out` than it is."""
+        if self.approach is None:
+            return None
+        step = self.approach.step(robot, ball)
+        if step is None:
+            return None
+        prm, pl = self.params, self.params.planning
+        t_total = step.t_meet + float(closing_time(
+            self.approach.receding.ahead_m, prm.holding_distance_m, prm.contact_speed_m_s,
+            pl.closing_decel_m_s2, self.approach.closing_m_s, flat_m=pl.closing_flat_m))
+        times, keep_out = np.append(step.path.times, t_total), self._keep_out()
+        free, _ = predict_ball(ball.p, ball.v, times, self._free_ball)
+        real, _ = predict_ball(ball.p, ball.v, times, prm.ball, self._discs)
+        if (float(np.max(np.hypot(*(real - free).T))) > _FREE_ROLL_TOL_M
+                or float(np.max(keep_out.excess(step.path.positions[1:])))
+                > float(keep_out.excess(robot.p))):
+            return None
+        if self._direction_moving:
+            self._side = wrap_angle(math.atan2(step.side[1], step.side[0])
+                                    - math.atan2(d[1], d[0]))
+        clearance = float(np.min(np.hypot(*(step.path.positions - free[:-1]).T)))
+        a_w = _world_of(step.a_robot, robot.theta, robot.omega, robot.v)
+        return step, ApproachPlan(a_w, step.t_meet, t_total, "optimal", clearance, True,
+                                  step.side)
 
     def _approach(self, robot: RobotState, ball: BallState) -> Vector:
         """The side the robot meets the ball from (`Avoidance`'s approach)."""

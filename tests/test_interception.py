@@ -26,6 +26,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from actuators.saturation import saturate
+from mermaid_lite.chassis import chassis_of
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig, TimingConfig
 from primitives.avoidance import AvoidanceParams, avoid_acceleration, with_ball_as_obstacle
 from primitives.intercept_planning import (
@@ -44,6 +45,7 @@ from primitives.intercept_planning import (
     seat_acceleration,
     turn_time,
 )
+from primitives.intercept_optimal import RecedingApproach
 from primitives.interception import (
     BallModel,
     BallState,
@@ -185,10 +187,11 @@ def simulate(ic: Interceptor, robot0: tuple[float, ...], ball_p: np.ndarray, bal
     return run
 
 
-def table4(mode: str, params: InterceptionParams = PARAMS, **kw: object) -> Run:
+def table4(mode: str, params: InterceptionParams = PARAMS,
+           approach: RecedingApproach | None = None, **kw: object) -> Run:
     """Table 4: robot (-2, -2, 0) at rest; I starts at (-1, -3); v_B = (0.7, 0.7) m/s."""
     ball_p = np.array([-1.0, -3.0]) - params.d_i_m * U45  # ERRATA 8
-    ic = Interceptor(params, LIM, mode)  # type: ignore[arg-type]
+    ic = Interceptor(params, LIM, mode, approach=approach)  # type: ignore[arg-type]
     return simulate(ic, (-2.0, -2.0, 0.0, 0.0, 0.0, 0.0), ball_p, np.array([0.7, 0.7]),
                     params.ball.deceleration_m_s2, **kw)  # type: ignore[arg-type]
 
@@ -1466,6 +1469,45 @@ def test_table4_planned_is_faster_than_ipng_and_tracking(table4_runs, table4_pla
     seq = [m for m, _ in run.modes]
     assert seq == [InterceptionMode.PLANNED, InterceptionMode.CLOSING, InterceptionMode.BRAKING,
                    InterceptionMode.DONE]
+
+
+@pytest.fixture(scope="module")
+def receding() -> RecedingApproach:
+    return RecedingApproach(LIM, chassis_of(ROBOT), PARAMS)
+
+
+def test_table4_optimal_closes_in_sooner_than_planned(table4_planned, receding, capsys) -> None:
+    """Mode "optimal": the time-optimal approach takes the robot to the closing law's start,
+    which then brings the ball in as in mode "planned", within the wheels, sooner."""
+    run = table4("optimal", approach=receding)
+    assert run.contact is not None and run.t_done is not None
+    t, rel_speed, bearing, mode_at_contact = run.contact
+    with capsys.disabled():
+        print(f"\nTable 4, optimal : done {run.t_done:.2f} s, contact at {t:.2f} s"
+              f" (planned {table4_planned.contact[0]:.2f} s), closing from"
+              f" {run.first(InterceptionMode.CLOSING):.2f} s")
+    assert mode_at_contact is InterceptionMode.BRAKING
+    assert rel_speed < DELTA_V and abs(bearing) < FLIPPER_HALF_ANGLE
+    assert run.peak_wheel_ratio <= 1.0 + 1e-9
+    assert t < table4_planned.contact[0] - 0.3
+    assert [m for m, _ in run.modes] == [InterceptionMode.PLANNED, InterceptionMode.CLOSING,
+                                         InterceptionMode.BRAKING, InterceptionMode.DONE]
+
+
+def test_optimal_mode_needs_its_approach_and_hands_a_bounce_to_the_planner(receding) -> None:
+    """The receding approach's ball rolls freely: a ball that bounces off a disc before the
+    meeting is planned for by mode "planned"'s planner, which predicts the bounce."""
+    with pytest.raises(ValueError, match="approach"):
+        Interceptor(PARAMS, LIM, mode="optimal")
+    with pytest.raises(ValueError, match="approach"):
+        Interceptor(PARAMS, LIM, mode="planned", approach=receding)
+    robot = RobotState(p=[-2.0, -2.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    ball = BallState(p=[-1.25, -3.25], v=[0.7, 0.7])
+    free = Interceptor(PARAMS, LIM, "optimal", approach=receding).step(robot, ball, T)
+    assert free.diagnostics.target == "optimal" and LIM.fits(free.a, free.alpha, 1e-3)
+    disc = (np.array([-1.25, -3.25]) + 0.8 * U45, 0.25)
+    bounced = Interceptor(PARAMS, LIM, "optimal", approach=receding).step(robot, ball, T, [disc])
+    assert bounced.diagnostics.target not in (None, "optimal")
 
 
 def test_table4_planned_with_the_ball_avoided_until_it_is_ahead() -> None:

@@ -1,4 +1,5 @@
-"""The time-optimal interception (`mermaid_lite.optimum`) against closed forms and the bound."""
+"""The time-optimal interception (`primitives.intercept_optimal`) against closed forms and the bound,
+and its receding-horizon approach."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import pytest
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
-from mermaid_lite.optimum import Chassis, InterceptionOCP, Optimum, time_optimal_interception
+from mermaid_lite.chassis import chassis_of
+from primitives.intercept_optimal import (Chassis, InterceptionOCP, Optimum, RecedingApproach,
+                                          RecedingParams, time_optimal_interception)
 from mermaid_lite.scenario import load_scenario
 from primitives.interception import (BallState, InterceptionParams, RobotState, min_intercept_time,
                                      predict_ball)
@@ -24,7 +27,7 @@ BALL_AHEAD = np.array([2.0, 0.0])  # at rest, 2 m ahead of a robot at the origin
 
 @pytest.fixture(scope="module")
 def chassis() -> Chassis:
-    return Chassis.of_world(load_scenario(SCENARIOS / "intercept_table4.toml"))
+    return chassis_of(load_scenario(SCENARIOS / "intercept_table4.toml").robot)
 
 
 def _to_ball_at_rest(theta: float, chassis: Chassis) -> Optimum:
@@ -105,3 +108,41 @@ def test_a_meeting_with_a_closing_speed_ends_moving_at_the_ball_along_the_axis(c
     assert np.hypot(*(opt.positions[-1] + 0.5 * head - BALL_AHEAD)) <= PARAMS.position_tol_m + 1e-3
     assert np.hypot(*(opt.velocities[-1] - 0.35 * head)) <= PARAMS.velocity_tol_m_s + 1e-3
     assert opt.velocities[-1] @ head > 0.2  # moving on towards the ball
+
+
+def test_the_receding_approach_fits_the_wheels_keeps_its_meeting_and_meets_without_turning(
+        chassis) -> None:
+    """Table 4's start, ten periods along its own solution: every command (the first
+    interval's a_R and α) fits the wheels, the meeting time predicted holds whichever turn the
+    heading is given in, warm solves are a few iterations, and the closing law's start is met facing the ball, closing at the share
+    of the closing curve asked for, turning slower than the tolerance."""
+    receding = RecedingParams()
+    approach = RecedingApproach(LIM, chassis, PARAMS, receding)
+    p, theta, v, omega = np.array([-2.0, -2.0]), 0.0, np.zeros(2), 0.0
+    p_b, v_b = np.array([-1.2475, -3.2475]), np.array([0.7, 0.7])
+    meetings, h = [], 0.04
+    for k in range(10):
+        # The heading as localisation gives it, wrapped: here a turn more at every tick.
+        step = approach.step(RobotState(p=p, theta=theta + 2.0 * math.pi * k, v=v, omega=omega),
+                             BallState(p=p_b, v=v_b))
+        assert step is not None
+        assert LIM.fits(step.a_robot, step.alpha, rel_slack=1e-3)
+        if k > 0:
+            assert step.path.iterations <= 20
+        meetings.append(k * h + step.t_meet)
+        opt, seen = step.path, (p_b, v_b)
+        p = np.array([np.interp(h, opt.times, opt.positions[:, i]) for i in range(2)])
+        v = np.array([np.interp(h, opt.times, opt.velocities[:, i]) for i in range(2)])
+        theta = float(np.interp(h, opt.times, opt.headings))
+        omega = float(np.interp(h, opt.times, opt.yaw_rates))
+        path, speed = predict_ball(p_b, v_b, np.array([h]), PARAMS.ball)
+        p_b, v_b = path[0], speed[0]
+    assert max(meetings) - min(meetings) < 0.03
+    head = np.array([math.cos(opt.headings[-1]), math.sin(opt.headings[-1])])
+    ball_end, ball_v = predict_ball(*seen, np.array([opt.t_s]), PARAMS.ball)
+    assert np.hypot(*(opt.positions[-1] + receding.ahead_m * head - ball_end[0])) <= (
+        receding.position_tol_m + 1e-3)
+    assert (opt.velocities[-1] - ball_v[0]) @ head == pytest.approx(approach.closing_m_s,
+                                                                    abs=0.1)
+    assert abs(opt.yaw_rates[-1]) <= receding.yaw_rate_tol_rad_s + 1e-3
+    np.testing.assert_allclose(step.side, -head)

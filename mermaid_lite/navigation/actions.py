@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from mermaid_lite.chassis import chassis_of
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import CommandKind, ObstacleEstimate, Priority
 from mermaid_lite.navigation.beliefs import Beliefs
@@ -31,6 +32,7 @@ from primitives.interception import (BallState, InterceptionMode, InterceptionPa
 from primitives.dribbling import BallState as DribbleBallState
 from primitives.dribbling import Dribbler, DribbleLimits
 from primitives.dribbling import RobotState as DribbleRobot
+from primitives.intercept_optimal import RecedingApproach
 from primitives.kinematics import B, robot_acceleration, world_acceleration, wrap_angle
 from primitives.limits import WheelLimits
 from primitives.orientation import (OrientationReference, TorqueOrientationParams,
@@ -284,9 +286,10 @@ BALL_MARGIN_M = 0.05  # m: the robot's outline to the ball's surface while the b
 class InterceptBall(PrimitiveAction):
     """Gain possession of a rolling ball: the control selection of figure 16 (section 4.2),
     IPNG + point tracking + braking, facing the ball (or tracking only, the thesis' baseline;
-    or mode "planned").
+    or mode "planned", or mode "optimal": planned with the receding-horizon approach, the
+    chassis' rigid body read off the world's model of the robot, `chassis_of`).
 
-    In mode "planned" the ball is avoided until capture is ready (figure 12, section 5.5:
+    In modes "planned" and "optimal" the ball is avoided until capture is ready (figure 12, section 5.5:
     `BallAvoidance`, where the command would otherwise touch it within 0.8 s), so that the
     robot does not push it away with a premature touch while it gets round to the front of it.
     The thesis' modes run as in its experiment 7.4, without:
@@ -331,10 +334,12 @@ class InterceptBall(PrimitiveAction):
             clearance_m=robot.body_radius_m + robot.ball_radius_m + BALL_MARGIN_M,
             holding_distance_m=self.params.holding_distance_m,
             reach_m=self.params.flipper_reach_m)
-        self.interceptor = Interceptor(self.params, WheelLimits.from_robot(robot),
-                                       mode=params.mode,
-                                       avoid=self.ball_avoidance if params.mode == "planned"
-                                       else None)
+        limits = WheelLimits.from_robot(robot)
+        self.interceptor = Interceptor(
+            self.params, limits, mode=params.mode,
+            avoid=self.ball_avoidance if params.mode in ("planned", "optimal") else None,
+            approach=(RecedingApproach(limits, chassis_of(robot), self.params)
+                      if params.mode == "optimal" else None))
         self._last_seen: tuple[float, BallState] | None = None
         self._contact: np.ndarray | None = None  # the robot's centre at contact, closing in
 

@@ -1,13 +1,14 @@
-"""The time-optimal interception of a rolling ball for the rigid three-wheeled chassis.
+"""The time-optimal interception of a rolling ball for the rigid three-wheeled chassis, and the
+receding-horizon approach of mode "optimal" built on it.
 
 `primitives.interception.min_intercept_time` is a relaxation: the best-case linear acceleration
 in every direction at once, no turning. This is the minimum time itself, by direct optimal
 control (CasADi: RK4 multiple shooting over N intervals, solved by IPOPT), for a model of the
-world's robot: a rigid body (mass and yaw inertia of the MuJoCo model) driven by the rim forces
-of its three wheels, each wheel's motor torque (rim force times r plus its rotor's inertia times
-its acceleration) within the world's limit, and the driver's limits on the wheel accelerations
-(α^a_MAX, of J [a_R; α] / r with a_R the acceleration in the turning robot frame, the Ḃ v of
-(3.15)) and speeds (ω^a_MAX). Turning, the hexagonal capacity and the torque limit are all in.
+robot: a rigid body (`Chassis`: mass and yaw inertia) driven by the rim forces of its three
+wheels, each wheel's motor torque (rim force times r plus its rotor's inertia times its
+acceleration) within its limit, and the driver's limits on the wheel accelerations (α^a_MAX, of
+J [a_R; α] / r with a_R the acceleration in the turning robot frame, the Ḃ v of (3.15)) and
+speeds (ω^a_MAX). Turning, the hexagonal capacity and the torque limit are all in.
 
 The robot must meet the ball as the bound has it (the ball's centre d_i ahead of the robot's
 centre within position_tol_m, its velocity within velocity_tol_m_s), on the robot's axis
@@ -17,7 +18,11 @@ finds a local optimum: three starts (meeting the ball ahead, from behind, from t
 the best kept. So t_s is an upper bound on the true minimum time. `InterceptionOCP` builds the
 problem once, with the start and the ball as parameters, and solves it again warm.
 
-Inputs and outputs in SI units, world frame; no I/O beyond reading the world's model.
+`RecedingApproach` is that problem as a controller: every tick, warm from the last tick's
+solution, the least time to the start of mode "planned"'s closing law (the ball a set distance
+ahead, closing on it), whose first interval's accelerations are the command.
+
+Inputs and outputs in SI units, world frame; no I/O.
 """
 
 from __future__ import annotations
@@ -27,14 +32,12 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-import mujoco
 import numpy as np
 
-from mermaid_lite.scenario import Setup
-from primitives.interception import InterceptionParams
+from primitives.intercept_planning import closing_speed
+from primitives.interception import (BallState, InterceptionParams, RobotState,
+                                     min_intercept_time)
 from primitives.limits import WheelLimits
-from world.model import WHEEL_ARMATURE_KG_M2, free_joint
-from world.node import build_world
 
 
 # With the flippers in (`funnel_tol_m`): how fast the allowed offset from the axis widens, and
@@ -46,7 +49,8 @@ _FUNNEL_SLOPE = 5.0
 class Optimum:
     """The minimum time found (s; inf if no start converged) and its trajectory at the N + 1
     nodes: times (s), positions (m), headings (rad), velocities (m/s) and yaw rates (rad/s),
-    world frame."""
+    world frame; `commands`, over each of the N intervals as it begins: a_R (m/s², the turning
+    robot frame, as the driver takes it) and α (rad/s²)."""
 
     t_s: float
     times: np.ndarray
@@ -54,6 +58,7 @@ class Optimum:
     headings: np.ndarray
     velocities: np.ndarray
     yaw_rates: np.ndarray
+    commands: np.ndarray
     iterations: int = 0  # the solver's iterations, over every start it took
 
 
@@ -76,19 +81,6 @@ class Chassis:
     wheel_inertia_kg_m2: float
     torque_nm: float
 
-    @classmethod
-    def of_world(cls, setup: Setup) -> Chassis:
-        """Read off the MuJoCo model the world process builds for `setup`."""
-        model = build_world(setup, seed=0).model
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        full = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, data, full)
-        robot = setup.scenario.robot
-        dof = model.jnt_dofadr[model.joint(free_joint(robot.team, robot.id)).id]
-        return cls(float(full[dof, dof]), float(full[dof + 5, dof + 5]), WHEEL_ARMATURE_KG_M2,
-                   setup.robot.max_wheel_torque_nm)
-
 
 class InterceptionOCP:
     """The minimum-time interception problem of the module docstring, built once: the robot's
@@ -102,11 +94,19 @@ class InterceptionOCP:
     per metre (a smooth stand-in for "anywhere"), checked at the nodes. With `closing_m_s` the
     robot meets the ball closing on it at that speed (m/s) along its axis, not at rest
     relative to it: the start of a closing law (`params.d_i_m` then sets how far ahead).
+    With `clearance_m` the robot's centre stays at least that far (m) from the ball's at every
+    node after the start (the flippers kept off it on the way); with `yaw_rate_tol_rad_s` it
+    meets the ball turning no faster than that (rad/s); with `side_max_rad` it meets a rolling
+    ball from no farther than that (rad) off the side it rolls towards, so that the ball rolls
+    into the face and the robot's braking presses it there. `receding` tunes IPOPT for warm re-solves from a nearby solution (a small barrier
+    parameter and bound push at the start, a looser tolerance): 5-10 iterations each.
     """
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
                  intervals: int = 40, funnel_tol_m: float | None = None,
-                 closing_m_s: float = 0.0) -> None:
+                 closing_m_s: float = 0.0, receding: bool = False,
+                 clearance_m: float | None = None, yaw_rate_tol_rad_s: float | None = None,
+                 side_max_rad: float | None = None) -> None:
         J = limits.J
         D, lever = ca.DM(J[:, :2].T), ca.DM(J[:, 2:].T)  # rim forces -> force (robot), torque
         x = ca.MX.sym("x", 6)  # p_x, p_y, θ (world), ṗ_x, ṗ_y, ω
@@ -126,6 +126,8 @@ class InterceptionOCP:
         wheel_acc = ca.mtimes(ca.DM(J), ca.vertcat(a_rel, alpha)) / limits.r_m
         loads = ca.Function("loads", [x, F], [wheel_acc, limits.r_m * F
                                               + chassis.wheel_inertia_kg_m2 * wheel_acc])
+        self._commands = ca.Function("commands", [x, F], [ca.vertcat(a_rel, alpha)]).map(
+            intervals)
         opti = ca.Opti()
         X, U, T = opti.variable(6, intervals + 1), opti.variable(3, intervals), opti.variable()
         x0, p_b, v_b = opti.parameter(6), opti.parameter(2), opti.parameter(2)
@@ -155,16 +157,30 @@ class InterceptionOCP:
                                               - params.flipper_reach_m)
                 opti.subject_to(q_y ** 2 <= (funnel_tol_m + out) ** 2)
                 opti.subject_to(q_x >= params.holding_distance_m - out)
+        if clearance_m is not None:
+            for k in range(1, intervals + 1):
+                pb_k, _ = _ball(p_b, v_b, decel, k * dt)
+                opti.subject_to(ca.sumsqr(X[:2, k] - pb_k) >= clearance_m**2)
         pb, vb = _ball(p_b, v_b, decel, T)
         xT = X[:, intervals]
         head = ca.vertcat(ca.cos(xT[2]), ca.sin(xT[2]))
         opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb) <= params.position_tol_m**2)
         opti.subject_to(ca.sumsqr(xT[3:5] - vb - closing_m_s * head)
                         <= params.velocity_tol_m_s**2)
+        if side_max_rad is not None:  # -head · v̂_b ≥ cos(side_max_rad)
+            opti.subject_to(ca.dot(head, vb) + math.cos(side_max_rad)
+                            * ca.sqrt(ca.sumsqr(vb) + 1e-6) <= 1e-3)
+        if yaw_rate_tol_rad_s is not None:
+            opti.subject_to(opti.bounded(-yaw_rate_tol_rad_s, xT[5], yaw_rate_tol_rad_s))
         opti.minimize(T)
-        opti.solver("ipopt", {"print_time": False},
-                    {"print_level": 0, "max_iter": 1000, "sb": "yes",
-                     "warm_start_init_point": "yes"})
+        options = {"print_level": 0, "max_iter": 1000, "sb": "yes",
+                   "warm_start_init_point": "yes"}
+        if receding:
+            options |= {"mu_init": 1e-4, "warm_start_bound_push": 1e-6,
+                        "warm_start_mult_bound_push": 1e-6,
+                        "warm_start_slack_bound_push": 1e-6,
+                        "tol": 1e-4, "acceptable_tol": 1e-3, "acceptable_iter": 2}
+        opti.solver("ipopt", {"print_time": False}, options)
         self._opti, self._X, self._U, self._T = opti, X, U, T
         self._x0, self._p_b, self._v_b = x0, p_b, v_b
         self._intervals, self._d_i = intervals, params.d_i_m
@@ -179,6 +195,9 @@ class InterceptionOCP:
         seeds them), the best kept; `warm`, from the last solution alone (a cold solve if there
         is none)."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
+        if warm and self._last is not None:  # θ unwrapped next to the last start's
+            ref = float(self._last[0][2, 0])
+            theta = ref + math.remainder(theta - ref, 2.0 * math.pi)
         opti.set_value(self._x0, [*p_r, theta, *v_r, omega])
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
@@ -219,15 +238,15 @@ class InterceptionOCP:
             iterations += int(sol.stats()["iter_count"])
             t_opt = float(sol.value(T))
             if best is None or t_opt < best.t_s:
-                xs = np.asarray(sol.value(X))
-                self._last = (xs, np.asarray(sol.value(U)), t_opt,
-                              np.asarray(sol.value(opti.lam_g)))
+                xs, us = np.asarray(sol.value(X)), np.asarray(sol.value(U)).reshape(3, N)
+                self._last = (xs, us, t_opt, np.asarray(sol.value(opti.lam_g)))
+                commands = np.asarray(self._commands(xs[:, :N], us)).T
                 best = Optimum(t_opt, np.linspace(0.0, t_opt, N + 1), xs[:2].T, xs[2],
-                               xs[3:5].T, xs[5], iterations)
+                               xs[3:5].T, xs[5], commands, iterations)
         if best is None:
             none = np.empty(0)
             return Optimum(math.inf, none, none.reshape(0, 2), none, none.reshape(0, 2), none,
-                           iterations)
+                           none.reshape(0, 3), iterations)
         return dataclasses.replace(best, iterations=iterations)
 
 
@@ -240,3 +259,101 @@ def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_
     m/s, world); `t_guess` (s) seeds the search; `funnel_tol_m` as in `InterceptionOCP`."""
     return InterceptionOCP(limits, chassis, params, intervals, funnel_tol_m).solve(
         p_r, theta, v_r, p_b, v_b, t_guess)
+
+
+@dataclass(frozen=True)
+class RecedingParams:
+    """`RecedingApproach`'s problem: the closing law's start it plans for, the ball ahead_m
+    ahead of the robot's centre (m), closing on it at closing_share of the closing curve's v(u)
+    there, within position_tol_m (m) and velocity_tol_m_s (m/s); `intervals` shooting
+    intervals (12: a warm solve in about 20 ms, half the navigation period); `clearance_m`,
+    the least distance between the robot's and the ball's centres on the way (m, None: any);
+    yaw_rate_tol_rad_s, the fastest turn at the meeting (rad/s: the closing law takes over
+    from a robot turning slower than `PlanningParams.closing_turn_rate_rad_s`); wheel_share,
+    the share of the wheels' acceleration and the motors' torque the problem plans with (the
+    rest is left for what the estimates did not foresee: the next solve's correction);
+    side_max_rad, how far off the side a rolling ball comes from it may be met (rad:
+    `PlanningParams.oblique_side_rad`; met from farther round, robot and ball roll on
+    together, the ball pushed, and stop no sooner than it would by itself)."""
+
+    ahead_m: float = 0.5
+    closing_share: float = 0.5
+    position_tol_m: float = 0.02
+    velocity_tol_m_s: float = 0.1
+    intervals: int = 12
+    clearance_m: float | None = None
+    yaw_rate_tol_rad_s: float = 0.3
+    wheel_share: float = 0.9
+    side_max_rad: float = math.pi / 4
+
+    def __post_init__(self) -> None:
+        for name in ("ahead_m", "position_tol_m", "velocity_tol_m_s", "yaw_rate_tol_rad_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.wheel_share <= 1.0:
+            raise ValueError(f"wheel_share must be in (0, 1], got {self.wheel_share!r}")
+        if not 0.0 <= self.closing_share <= 1.0:
+            raise ValueError(f"closing_share must be in [0, 1], got {self.closing_share!r}")
+        if self.intervals < 2:
+            raise ValueError(f"intervals must be >= 2, got {self.intervals!r}")
+
+
+@dataclass(frozen=True)
+class ApproachStep:
+    """One tick of `RecedingApproach`: the command for the coming period, a_R (m/s², the
+    turning robot frame) and α (rad/s²); t_meet (s) to the closing law's start; `side`, the
+    direction from the ball to the robot there (unit, world); `path`, the whole solution."""
+
+    a_robot: np.ndarray
+    alpha: float
+    t_meet: float
+    side: np.ndarray
+    path: Optimum
+
+
+class RecedingApproach:
+    """The time-optimal approach to the closing law's start as a receding-horizon controller:
+    `InterceptionOCP` with a closing speed (`RecedingParams`), solved every tick from the robot's
+    and the ball's estimates, warm from the last tick's solution (cold, from three starts, after
+    `reset` or a failed solve); the first interval's accelerations are the command. The ball
+    rolls freely in the problem: the caller checks the path against bounces and walls."""
+
+    def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
+                 receding: RecedingParams = RecedingParams()) -> None:
+        pl = params.planning
+        v_u = float(closing_speed(receding.ahead_m, params.holding_distance_m,
+                                  params.contact_speed_m_s, pl.closing_decel_m_s2,
+                                  pl.closing_flat_m))
+        meeting = dataclasses.replace(params, d_i_m=receding.ahead_m,
+                                      position_tol_m=receding.position_tol_m,
+                                      velocity_tol_m_s=receding.velocity_tol_m_s)
+        self.params, self.limits, self.receding = params, limits, receding
+        self.closing_m_s = receding.closing_share * v_u
+        share = receding.wheel_share
+        self._ocp = InterceptionOCP(
+            dataclasses.replace(limits, alpha_max_rad_s2=share * limits.alpha_max_rad_s2),
+            dataclasses.replace(chassis, torque_nm=share * chassis.torque_nm), meeting,
+            receding.intervals, closing_m_s=self.closing_m_s, receding=True,
+            clearance_m=receding.clearance_m, yaw_rate_tol_rad_s=receding.yaw_rate_tol_rad_s,
+            side_max_rad=receding.side_max_rad)
+        self._meeting = meeting
+        self._warm = False
+
+    def reset(self) -> None:
+        """The next solve is cold."""
+        self._warm = False
+
+    def step(self, robot: RobotState, ball: BallState) -> ApproachStep | None:
+        """Solve from this tick's state; None if the solver fails (the next solve is cold)."""
+        t_guess = 2.0
+        if not self._warm:
+            bound = min_intercept_time(robot, ball, self.limits, self._meeting)
+            t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
+        opt = self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
+                              warm=self._warm, omega=robot.omega)
+        self._warm = math.isfinite(opt.t_s)
+        if not self._warm:
+            return None
+        head = np.array([math.cos(opt.headings[-1]), math.sin(opt.headings[-1])])
+        return ApproachStep(opt.commands[0, :2].copy(), float(opt.commands[0, 2]), opt.t_s,
+                            -head, opt)
