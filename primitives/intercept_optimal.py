@@ -267,7 +267,8 @@ class RecedingParams:
     ahead of the robot's centre (m), closing on it at closing_share of the closing curve's v(u)
     there, within position_tol_m (m) and velocity_tol_m_s (m/s); `intervals` shooting
     intervals (12: a warm solve in about 20 ms, half the navigation period); `clearance_m`,
-    the least distance between the robot's and the ball's centres on the way (m, None: any);
+    the least distance between the robot's and the ball's centres on the way (m, None: any;
+    0.47: the flipper tips' reach and 4 cm);
     yaw_rate_tol_rad_s, the fastest turn at the meeting (rad/s: the closing law takes over
     from a robot turning slower than `PlanningParams.closing_turn_rate_rad_s`); wheel_share,
     the share of the wheels' acceleration and the motors' torque the problem plans with (the
@@ -281,7 +282,7 @@ class RecedingParams:
     position_tol_m: float = 0.02
     velocity_tol_m_s: float = 0.1
     intervals: int = 12
-    clearance_m: float | None = None
+    clearance_m: float | None = 0.47
     yaw_rate_tol_rad_s: float = 0.3
     wheel_share: float = 0.9
     side_max_rad: float = math.pi / 4
@@ -314,9 +315,12 @@ class ApproachStep:
 class RecedingApproach:
     """The time-optimal approach to the closing law's start as a receding-horizon controller:
     `InterceptionOCP` with a closing speed (`RecedingParams`), solved every tick from the robot's
-    and the ball's estimates, warm from the last tick's solution (cold, from three starts, after
-    `reset` or a failed solve); the first interval's accelerations are the command. The ball
-    rolls freely in the problem: the caller checks the path against bounces and walls."""
+    and the ball's estimates, warm from the last solution (cold, from three starts, after
+    `reset` or once the last solution has run out); the first interval's accelerations are the
+    command. A tick whose solve fails goes on along the last solution (noise can make the
+    meeting briefly infeasible; a cold solve then may pick another side, and run through the
+    ball to it). The ball rolls freely in the problem: the caller checks the path against
+    bounces and walls."""
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
                  receding: RecedingParams = RecedingParams()) -> None:
@@ -337,23 +341,33 @@ class RecedingApproach:
             clearance_m=receding.clearance_m, yaw_rate_tol_rad_s=receding.yaw_rate_tol_rad_s,
             side_max_rad=receding.side_max_rad)
         self._meeting = meeting
-        self._warm = False
+        self._last: Optimum | None = None  # the last solution found
+        self._age = 0.0  # how long ago it was found (s)
 
     def reset(self) -> None:
         """The next solve is cold."""
-        self._warm = False
+        self._last = None
 
-    def step(self, robot: RobotState, ball: BallState) -> ApproachStep | None:
-        """Solve from this tick's state; None if the solver fails (the next solve is cold)."""
+    def step(self, robot: RobotState, ball: BallState, T: float) -> ApproachStep | None:
+        """Solve from this tick's state, T (s) after the last; None if the solve fails and the
+        last solution has run out (the next solve is then cold)."""
+        warm = self._last is not None
         t_guess = 2.0
-        if not self._warm:
+        if not warm:
             bound = min_intercept_time(robot, ball, self.limits, self._meeting)
             t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
         opt = self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
-                              warm=self._warm, omega=robot.omega)
-        self._warm = math.isfinite(opt.t_s)
-        if not self._warm:
+                              warm=warm, omega=robot.omega)
+        if math.isfinite(opt.t_s):
+            self._last, self._age = opt, 0.0
+        elif self._last is not None:
+            self._age += T
+            if self._age >= self._last.t_s:
+                self._last = None
+        if self._last is None:
             return None
-        head = np.array([math.cos(opt.headings[-1]), math.sin(opt.headings[-1])])
-        return ApproachStep(opt.commands[0, :2].copy(), float(opt.commands[0, 2]), opt.t_s,
-                            -head, opt)
+        last, age = self._last, self._age
+        k = min(int(age / (last.t_s / len(last.commands))), len(last.commands) - 1)
+        head = np.array([math.cos(last.headings[-1]), math.sin(last.headings[-1])])
+        return ApproachStep(last.commands[k, :2].copy(), float(last.commands[k, 2]),
+                            last.t_s - age, -head, last)

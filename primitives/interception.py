@@ -1539,7 +1539,7 @@ class Interceptor:
         (bounces) before contact, or the robot's path goes farther into `_keep_out` than it is."""
         if self.approach is None:
             return None
-        step = self.approach.step(robot, ball)
+        step = self.approach.step(robot, ball, self._T)
         if step is None:
             return None
         prm, pl = self.params, self.params.planning

@@ -124,7 +124,7 @@ def test_the_receding_approach_fits_the_wheels_keeps_its_meeting_and_meets_witho
     for k in range(10):
         # The heading as localisation gives it, wrapped: here a turn more at every tick.
         step = approach.step(RobotState(p=p, theta=theta + 2.0 * math.pi * k, v=v, omega=omega),
-                             BallState(p=p_b, v=v_b))
+                             BallState(p=p_b, v=v_b), h)
         assert step is not None
         assert LIM.fits(step.a_robot, step.alpha, rel_slack=1e-3)
         if k > 0:
