@@ -341,6 +341,7 @@ class RecedingApproach:
             clearance_m=receding.clearance_m, yaw_rate_tol_rad_s=receding.yaw_rate_tol_rad_s,
             side_max_rad=receding.side_max_rad)
         self._meeting = meeting
+        self.meeting_m = receding.ahead_m + receding.position_tol_m  # ball to robot, at most
         self._last: Optimum | None = None  # the last solution found
         self._age = 0.0  # how long ago it was found (s)
 

@@ -1466,7 +1466,11 @@ class Interceptor:
                     mode = M.PLANNED
             else:
                 self._off_curve = 0
-        if (mode is M.PLANNED and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl)
+        # Mode "optimal" hands over where its meeting is, not on the way there through the
+        # closing law's region (turning, and faster than at the meeting).
+        due = self.approach is None or u <= self.approach.meeting_m
+        if (mode is M.PLANNED and due
+                and on_closing_curve(u, w, du, dw, heading_error, r_f, v_c, pl)
                 and abs(robot.omega) <= pl.closing_turn_rate_rad_s):
             mode, self._off_curve, self._aligned = M.CLOSING, 0, False
         self._mode = mode
