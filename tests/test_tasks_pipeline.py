@@ -27,6 +27,15 @@ def test_intercept_table4_gets_the_ball_faster_than_the_thesis(tmp_path):
     assert m["collisions"] == 0
 
 
+def test_intercept_optimal_gets_a_ball_that_bounces_and_stops_with_it(tmp_path):
+    """Mode optimal in the navigation process: its planner hands the ticks before the bounce
+    to mode planned's, which predicts it, and closes on the ball after it."""
+    m = _run(tmp_path, "intercept_table4_obstacle.toml", "intercept.mode=optimal")
+    assert m["success"] and m["stopped_s"] is not None, m
+    assert [s["to"] for s in m["mode_switches"]] == ["closing", "braking", "done"], m
+    assert m["collisions"] == 0 and m["invalid_messages"] == 0, m
+
+
 @pytest.mark.parametrize("scenario", ["avoid_figure32.toml", "avoid_figure33.toml",
                                       "avoid_crossing.toml"])
 def test_avoidance_arrives_keeping_the_margin(tmp_path, scenario):
