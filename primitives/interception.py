@@ -665,7 +665,9 @@ class InterceptionDiagnostics:
     both overshoot-free and within limits; t_meet, target: mode "planned"'s t* (s) and the
     target it plans for (None outside PLANNED); t_contact: its planned time to contact (s: the
     plan's t* and closing, or the turn to face the ball from its side if longer; None outside
-    PLANNED); contact: where the robot's centre meets the
+    PLANNED); meeting: mode "optimal"'s robot centre at the closing law's start, the end of
+    its path (None when planned's planner has the tick, and outside PLANNED); contact: where
+    the robot's centre meets the
     ball, R_f from it along d (mode "planned" from CLOSING on; None otherwise); facing: the
     heading mode "planned" turns the robot to (None in the other modes).
     """
@@ -683,6 +685,7 @@ class InterceptionDiagnostics:
     t_meet: float | None = None
     target: str | None = None
     t_contact: float | None = None
+    meeting: Vector | None = None
     contact: Vector | None = None
     facing: float | None = None
 
@@ -1534,7 +1537,8 @@ class Interceptor:
         a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target,
-            t_contact=self._side_time(robot, plan)))
+            t_contact=self._side_time(robot, plan),
+            meeting=None if optimal is None else optimal[0].path.positions[-1]))
 
     def _optimal(self, robot: RobotState, ball: BallState, d: Vector
                  ) -> tuple[ApproachStep, ApproachPlan] | None:

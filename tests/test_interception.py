@@ -1505,9 +1505,13 @@ def test_optimal_mode_needs_its_approach_and_hands_a_bounce_to_the_planner(reced
     ball = BallState(p=[-1.25, -3.25], v=[0.7, 0.7])
     free = Interceptor(PARAMS, LIM, "optimal", approach=receding).step(robot, ball, T)
     assert free.diagnostics.target == "optimal" and LIM.fits(free.a, free.alpha, 1e-3)
+    meeting = free.diagnostics.meeting  # the closing law's start: 0.5 m from the ball then
+    ball_then, _ = predict_ball(ball.p, ball.v, free.diagnostics.t_meet, PARAMS.ball)
+    assert meeting is not None and np.hypot(*(meeting - ball_then)) == pytest.approx(0.5, abs=0.03)
     disc = (np.array([-1.25, -3.25]) + 0.8 * U45, 0.25)
     bounced = Interceptor(PARAMS, LIM, "optimal", approach=receding).step(robot, ball, T, [disc])
     assert bounced.diagnostics.target not in (None, "optimal")
+    assert bounced.diagnostics.meeting is None
 
 
 def test_table4_planned_with_the_ball_avoided_until_it_is_ahead() -> None:

@@ -386,11 +386,13 @@ class InterceptBall(PrimitiveAction):
         command = self.interceptor.step(
             RobotState(p=beliefs.position, theta=beliefs.theta, v=beliefs.velocity[:2],
                        omega=float(beliefs.velocity[2])), ball, period_s, discs)
-        p_i = command.diagnostics.p_i
+        p_i, meeting = command.diagnostics.p_i, command.diagnostics.meeting
         self._contact = command.diagnostics.contact
+        markers = {"interception point": (float(p_i[0]), float(p_i[1]))}
+        if meeting is not None:
+            markers["planned meeting"] = (float(meeting[0]), float(meeting[1]))
         return ChassisCommand("acceleration", np.array(command.value), "none",
-                              primitive=command.mode.value,
-                              markers={"interception point": (float(p_i[0]), float(p_i[1]))})
+                              primitive=command.mode.value, markers=markers)
 
     def status(self) -> Status:
         done = self.interceptor.mode is InterceptionMode.DONE
