@@ -266,7 +266,7 @@ class RecedingParams:
     """`RecedingApproach`'s problem: the closing law's start it plans for, the ball ahead_m
     ahead of the robot's centre (m), closing on it at closing_share of the closing curve's v(u)
     there, within position_tol_m (m) and velocity_tol_m_s (m/s); `intervals` shooting
-    intervals (12: a warm solve in about 20 ms, half the navigation period); `clearance_m`,
+    intervals (12: a warm solve in about 30 ms, within the 40 ms navigation period); `clearance_m`,
     the least distance between the robot's and the ball's centres on the way (m, None: any;
     0.47: the flipper tips' reach and 4 cm);
     yaw_rate_tol_rad_s, the fastest turn at the meeting (rad/s: the closing law takes over
@@ -331,7 +331,7 @@ class RecedingApproach:
         meeting = dataclasses.replace(params, d_i_m=receding.ahead_m,
                                       position_tol_m=receding.position_tol_m,
                                       velocity_tol_m_s=receding.velocity_tol_m_s)
-        self.params, self.limits, self.receding = params, limits, receding
+        self.limits, self.receding = limits, receding
         self.closing_m_s = receding.closing_share * v_u
         share = receding.wheel_share
         self._ocp = InterceptionOCP(

@@ -1178,8 +1178,8 @@ class Interceptor:
     "planned" with `approach` (`primitives.intercept_optimal.RecedingApproach`) planning the
     way to the closing law's start while PLANNED: the time-optimal path, solved again every
     tick, its first accelerations (a and α) the command; planned's own planner takes over for a
-    tick whose path the ball leaves (a bounce) or that runs into the keep-out, or if the solve
-    fails.
+    tick whose path the ball leaves (a bounce) or that runs into the keep-out, or when there is
+    no solution; the closing law takes over only within the meeting's distance.
 
     `avoid`, if given, is the ball-avoidance block of figure 12 (section 5.5, (5.20)-(5.21)):
     it maps the world acceleration of TRACKING, IPNG and PLANNED to a safe one (not in CLOSING
