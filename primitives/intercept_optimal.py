@@ -147,20 +147,20 @@ class InterceptionOCP:
         opti.subject_to(X[:, 0] == x0)
         opti.subject_to(opti.bounded(0.05, T, 60.0))
         decel = params.ball.deceleration_m_s2
-        if funnel_tol_m is not None:
-            for k in range(1, intervals + 1):
-                pb_k, _ = _ball(p_b, v_b, decel, k * dt)
-                g = pb_k - X[:2, k]
+        for k in range(1, intervals + 1):  # the ball at the nodes: the funnel, the clearance
+            if funnel_tol_m is None and clearance_m is None:
+                break
+            pb_k, _ = _ball(p_b, v_b, decel, k * dt)
+            g = pb_k - X[:2, k]
+            if funnel_tol_m is not None:
                 ck, sk = ca.cos(X[2, k]), ca.sin(X[2, k])
                 q_x, q_y = ck * g[0] + sk * g[1], -sk * g[0] + ck * g[1]
                 out = _FUNNEL_SLOPE * ca.fmax(0.0, ca.sqrt(ca.sumsqr(g) + 1e-9)
                                               - params.flipper_reach_m)
                 opti.subject_to(q_y ** 2 <= (funnel_tol_m + out) ** 2)
                 opti.subject_to(q_x >= params.holding_distance_m - out)
-        if clearance_m is not None:
-            for k in range(1, intervals + 1):
-                pb_k, _ = _ball(p_b, v_b, decel, k * dt)
-                opti.subject_to(ca.sumsqr(X[:2, k] - pb_k) >= clearance_m**2)
+            if clearance_m is not None:
+                opti.subject_to(ca.sumsqr(g) >= clearance_m**2)
         pb, vb = _ball(p_b, v_b, decel, T)
         xT = X[:, intervals]
         head = ca.vertcat(ca.cos(xT[2]), ca.sin(xT[2]))
