@@ -1185,7 +1185,10 @@ class Interceptor:
     it maps the world acceleration of TRACKING, IPNG and PLANNED to a safe one (not in CLOSING
     or BRAKING, where the ball must come in); the result is scaled back into the wheel limits,
     and the one-step prediction of t_S2 uses it. Without it nothing keeps the robot off the ball
-    on its way to I in the thesis' modes; PLANNED keeps its plans clear of the ball itself.
+    on its way to I in the thesis' modes; PLANNED keeps its plans clear of the ball itself. In
+    mode "optimal" a tick that `approach` plans is not avoided: its problem keeps the robot
+    `RecedingParams.clearance_m` off the ball, and the avoider, reacting to a ball coming
+    fast, turned the time-optimal path aside just before its meeting (docs/experiments.md 7.4).
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
@@ -1534,7 +1537,9 @@ class Interceptor:
             out = inside.way_out(robot.p, prm.robot_radius_m + pl.obstacle_margin_m)
             a_w = lam * lam * (out - robot.p) - 2.0 * lam * robot.v
         a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
-        a = self._fit(robot, self._avoided(robot, ball, a, alpha, T), alpha, T)
+        if optimal is None:  # the receding approach keeps its own clearance from the ball
+            a = self._avoided(robot, ball, a, alpha, T)
+        a = self._fit(robot, a, alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(
             **diag, t_meet=plan.t_meet, target=plan.target,
             t_contact=self._side_time(robot, plan),

@@ -1514,6 +1514,29 @@ def test_optimal_mode_needs_its_approach_and_hands_a_bounce_to_the_planner(reced
     assert bounced.diagnostics.meeting is None
 
 
+def test_optimal_mode_avoids_the_ball_only_where_the_planner_plans(receding) -> None:
+    """The receding approach keeps its own clearance from the ball: the avoidance hook is not
+    asked while its step is the command; it is once mode "planned"'s planner takes a tick."""
+    calls: list[str | None] = []
+
+    def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float,
+                   approach: np.ndarray) -> np.ndarray:
+        calls.append("asked")
+        return np.zeros(2)
+
+    robot = RobotState(p=[-2.0, -2.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    ball = BallState(p=[-1.25, -3.25], v=[0.7, 0.7])
+    cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(
+        robot, ball, T)
+    assert cmd.diagnostics.target == "optimal" and not calls
+    assert np.hypot(*cmd.a) > 1.0  # the approach's own first step, not held still
+    disc = (np.array([-1.25, -3.25]) + 0.8 * U45, 0.25)  # a bounce: the planner plans
+    cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(
+        robot, ball, T, [disc])
+    assert cmd.diagnostics.target != "optimal" and calls
+    np.testing.assert_allclose(cmd.a, chassis_acceleration([0.0, 0.0], 0.0, 0.0, robot.v))
+
+
 def test_table4_planned_with_the_ball_avoided_until_it_is_ahead() -> None:
     """The avoidance hook of figure 12 in mode "planned": the ball is an obstacle
     (`with_ball_as_obstacle`) until the robot is in front of it (capture ready)."""
