@@ -1188,7 +1188,8 @@ class Interceptor:
     on its way to I in the thesis' modes; PLANNED keeps its plans clear of the ball itself. In
     mode "optimal" a tick that `approach` plans is not avoided: its problem keeps the robot
     `RecedingParams.clearance_m` off the ball, and the avoider, reacting to a ball coming
-    fast, turned the time-optimal path aside just before its meeting (docs/experiments.md 7.4).
+    fast, turned the time-optimal path aside just before its meeting (docs/experiments.md 7.4);
+    it acts there only once the robot is inside that clearance all the same.
     """
 
     def __init__(self, params: InterceptionParams, limits: WheelLimits,
@@ -1537,7 +1538,11 @@ class Interceptor:
             out = inside.way_out(robot.p, prm.robot_radius_m + pl.obstacle_margin_m)
             a_w = lam * lam * (out - robot.p) - 2.0 * lam * robot.v
         a = chassis_acceleration(a_w, robot.theta, robot.omega, robot.v)
-        if optimal is None:  # the receding approach keeps its own clearance from the ball
+        # The receding approach keeps its own clearance from the ball: the avoider acts on its
+        # ticks only once the robot is inside that anyway (the chassis lagged the plan).
+        clearance = (self.approach.receding.clearance_m
+                     if optimal is not None and self.approach is not None else None)
+        if optimal is None or (clearance is not None and gap < clearance):
             a = self._avoided(robot, ball, a, alpha, T)
         a = self._fit(robot, a, alpha, T)
         return self._out(a, alpha, robot, InterceptionDiagnostics(

@@ -28,8 +28,8 @@ def test_intercept_table4_gets_the_ball_faster_than_the_thesis(tmp_path):
 
 
 def test_intercept_optimal_gets_a_ball_that_bounces_and_stops_with_it(tmp_path):
-    """Mode optimal in the navigation process: its planner hands the ticks before the bounce
-    to mode planned's, which predicts it, and closes on the ball after it."""
+    """Mode optimal in the navigation process, Table 4 with the obstacle: it gains possession
+    and stops with the ball, through one closing and one hold."""
     m = _run(tmp_path, "intercept_table4_obstacle.toml", "intercept.mode=optimal")
     assert m["success"] and m["stopped_s"] is not None, m
     assert [s["to"] for s in m["mode_switches"]] == ["closing", "braking", "done"], m
