@@ -98,7 +98,8 @@ class InterceptionOCP:
     node after the start (the flippers kept off it on the way); with `yaw_rate_tol_rad_s` it
     meets the ball turning no faster than that (rad/s); with `side_max_rad` it meets a rolling
     ball from no farther than that (rad) off the side it rolls towards, so that the ball rolls
-    into the face and the robot's braking presses it there. `receding` tunes IPOPT for warm re-solves from a nearby solution (a small barrier
+    into the face and the robot's braking presses it there (unless `solve` is told any side
+    will do). `receding` tunes IPOPT for warm re-solves from a nearby solution (a small barrier
     parameter and bound push at the start, a looser tolerance): 5-10 iterations each.
     """
 
@@ -167,9 +168,10 @@ class InterceptionOCP:
         opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb) <= params.position_tol_m**2)
         opti.subject_to(ca.sumsqr(xT[3:5] - vb - closing_m_s * head)
                         <= params.velocity_tol_m_s**2)
+        side_on = opti.parameter()  # 1: the side limit holds, 0: any side will do
         if side_max_rad is not None:  # -head · v̂_b ≥ cos(side_max_rad)
-            opti.subject_to(ca.dot(head, vb) + math.cos(side_max_rad)
-                            * ca.sqrt(ca.sumsqr(vb) + 1e-6) <= 1e-3)
+            opti.subject_to(side_on * (ca.dot(head, vb) + math.cos(side_max_rad)
+                                       * ca.sqrt(ca.sumsqr(vb) + 1e-6)) <= 1e-3)
         if yaw_rate_tol_rad_s is not None:
             opti.subject_to(opti.bounded(-yaw_rate_tol_rad_s, xT[5], yaw_rate_tol_rad_s))
         opti.minimize(T)
@@ -182,18 +184,18 @@ class InterceptionOCP:
                         "tol": 1e-4, "acceptable_tol": 1e-3, "acceptable_iter": 2}
         opti.solver("ipopt", {"print_time": False}, options)
         self._opti, self._X, self._U, self._T = opti, X, U, T
-        self._x0, self._p_b, self._v_b = x0, p_b, v_b
+        self._x0, self._p_b, self._v_b, self._side_on = x0, p_b, v_b, side_on
         self._intervals, self._d_i = intervals, params.d_i_m
         self._last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
     def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
-              v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0
-              ) -> Optimum:
+              v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0,
+              any_side: bool = False) -> Optimum:
         """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world) and
         turning at `omega` (rad/s) to meet the ball at p_b with v_b (m, m/s, world). Cold, from
         three starts (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s)
         seeds them), the best kept; `warm`, from the last solution alone (a cold solve if there
-        is none)."""
+        is none); `any_side` lifts the side limit for this solve."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
         if warm and self._last is not None:  # θ unwrapped next to the last start's
             ref = float(self._last[0][2, 0])
@@ -201,6 +203,7 @@ class InterceptionOCP:
         opti.set_value(self._x0, [*p_r, theta, *v_r, omega])
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
+        opti.set_value(self._side_on, 0.0 if any_side else 1.0)
         if warm and self._last is not None:
             starts: list[np.ndarray | None] = [None]
         else:
@@ -275,7 +278,9 @@ class RecedingParams:
     rest is left for what the estimates did not foresee: the next solve's correction);
     side_max_rad, how far off the side a rolling ball comes from it may be met (rad:
     `PlanningParams.oblique_side_rad`; met from farther round, robot and ball roll on
-    together, the ball pushed, and stop no sooner than it would by itself)."""
+    together, the ball pushed, and stop no sooner than it would by itself), while the ball is
+    faster than side_speed_m_s (m/s: `PlanningParams.direction_speed_m_s`); a slower one is
+    met from any side (held to a side, the robot circled a ball come almost to rest)."""
 
     ahead_m: float = 0.5
     closing_share: float = 0.5
@@ -286,9 +291,11 @@ class RecedingParams:
     yaw_rate_tol_rad_s: float = 0.3
     wheel_share: float = 0.9
     side_max_rad: float = math.pi / 4
+    side_speed_m_s: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("ahead_m", "position_tol_m", "velocity_tol_m_s", "yaw_rate_tol_rad_s"):
+        for name in ("ahead_m", "position_tol_m", "velocity_tol_m_s", "yaw_rate_tol_rad_s",
+                     "side_speed_m_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.wheel_share <= 1.0:
@@ -358,7 +365,8 @@ class RecedingApproach:
             bound = min_intercept_time(robot, ball, self.limits, self._meeting)
             t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
         opt = self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
-                              warm=warm, omega=robot.omega)
+                              warm=warm, omega=robot.omega,
+                              any_side=float(np.hypot(*ball.v)) < self.receding.side_speed_m_s)
         if math.isfinite(opt.t_s):
             self._last, self._age = opt, 0.0
         elif self._last is not None:

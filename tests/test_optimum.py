@@ -146,3 +146,23 @@ def test_the_receding_approach_fits_the_wheels_keeps_its_meeting_and_meets_witho
                                                                     abs=0.1)
     assert abs(opt.yaw_rates[-1]) <= receding.yaw_rate_tol_rad_s + 1e-3
     np.testing.assert_allclose(step.side, -head)
+
+
+def test_a_rolling_ball_is_met_from_the_side_it_rolls_to_and_a_slow_one_from_any(chassis) -> None:
+    """A ball rolling away from the robot faster than side_speed_m_s is met from within
+    side_max_rad of the side it rolls towards (the robot goes round it). A slower one, almost
+    at rest, is met from the robot's own side, behind it, at once: held to the side it rolls
+    to, the robot would wait there until the ball stops."""
+    receding = RecedingParams()
+    approach = RecedingApproach(LIM, chassis, PARAMS, receding)
+    robot = RobotState(p=[-1.5, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    step = approach.step(robot, BallState(p=[0.0, 0.0], v=[0.5, 0.0]), 0.04)
+    assert step is not None  # step.side: from the ball to the robot at the meeting
+    assert step.side[0] >= math.cos(receding.side_max_rad) - 1e-2
+    slow = 0.14
+    assert slow < receding.side_speed_m_s
+    approach = RecedingApproach(LIM, chassis, PARAMS, receding)
+    robot = RobotState(p=[-0.8, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    step = approach.step(robot, BallState(p=[0.0, 0.0], v=[slow, 0.0]), 0.04)
+    assert step is not None and step.side[0] <= -0.9
+    assert step.t_meet < slow / PARAMS.ball.deceleration_m_s2 - 0.2
