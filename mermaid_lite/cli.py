@@ -173,8 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     batch.add_argument("--seed", type=int, default=1, help="case generator seed (default: %(default)s)")
     batch.add_argument("--variant", action="append", default=[], metavar="NAME",
-                       help="only these variants (intercept: planned, ipng, tracking; avoid "
-                            "and dribble: thesis, potential); default: all")
+                       help="only these variants (intercept: planned, optimal, ipng, tracking; "
+                            "avoid and dribble: thesis, potential); default: all")
     batch.add_argument("--case", action="append", type=int, default=[], metavar="I",
                        help="only run I of the --runs drawn (repeatable), e.g. to look again at "
                             "the failures listed in results.csv: same seed, same cases")
