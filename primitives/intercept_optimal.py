@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from primitives.intercept_planning import closing_speed
+from primitives.intercept_planning import KeepOut, closing_speed, segment_distance
 from primitives.interception import (BallState, InterceptionParams, RobotState,
                                      min_intercept_time)
 from primitives.limits import WheelLimits
@@ -43,6 +43,7 @@ from primitives.limits import WheelLimits
 # With the flippers in (`funnel_tol_m`): how fast the allowed offset from the axis widens, and
 # the floor under the ball's distance in front, lowers beyond the tips' reach (m per m).
 _FUNNEL_SLOPE = 5.0
+_FAR_M = 1e3  # where an unused keep-out slot lies (m), and the walls when there are none
 
 
 @dataclass(frozen=True)
@@ -99,15 +100,18 @@ class InterceptionOCP:
     meets the ball turning no faster than that (rad/s); with `side_max_rad` it meets a rolling
     ball from no farther than that (rad) off the side it rolls towards, so that the ball rolls
     into the face and the robot's braking presses it there (unless `solve` is told any side
-    will do). `receding` tunes IPOPT for warm re-solves from a nearby solution (a small barrier
-    parameter and bound push at the start, a looser tolerance): 5-10 iterations each.
+    will do). With `keep_out_discs` the robot's centre stays, at every node after the start,
+    within the walls and out of that many discs of the `KeepOut` given to `solve` (the ones
+    nearest the robot's way to the ball; nets are not in it). `receding` tunes IPOPT for warm
+    re-solves from a nearby solution (a small barrier parameter and bound push at the start, a
+    looser tolerance): 5-10 iterations each.
     """
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
                  intervals: int = 40, funnel_tol_m: float | None = None,
                  closing_m_s: float = 0.0, receding: bool = False,
                  clearance_m: float | None = None, yaw_rate_tol_rad_s: float | None = None,
-                 side_max_rad: float | None = None) -> None:
+                 side_max_rad: float | None = None, keep_out_discs: int | None = None) -> None:
         J = limits.J
         D, lever = ca.DM(J[:, :2].T), ca.DM(J[:, 2:].T)  # rim forces -> force (robot), torque
         x = ca.MX.sym("x", 6)  # p_x, p_y, θ (world), ṗ_x, ṗ_y, ω
@@ -174,6 +178,14 @@ class InterceptionOCP:
                                        * ca.sqrt(ca.sumsqr(vb) + 1e-6)) <= 1e-3)
         if yaw_rate_tol_rad_s is not None:
             opti.subject_to(opti.bounded(-yaw_rate_tol_rad_s, xT[5], yaw_rate_tol_rad_s))
+        self._walls, self._discs = None, None
+        if keep_out_discs is not None:  # the walls' box, then each disc, at the nodes
+            self._walls = opti.parameter(2)
+            self._discs = [(opti.parameter(2), opti.parameter()) for _ in range(keep_out_discs)]
+            for k in range(1, intervals + 1):
+                opti.subject_to(opti.bounded(-self._walls, X[:2, k], self._walls))
+                for centre, radius in self._discs:
+                    opti.subject_to(ca.sumsqr(X[:2, k] - centre) >= radius**2)
         opti.minimize(T)
         options = {"print_level": 0, "max_iter": 1000, "sb": "yes",
                    "warm_start_init_point": "yes"}
@@ -190,12 +202,13 @@ class InterceptionOCP:
 
     def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
               v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0,
-              any_side: bool = False) -> Optimum:
+              any_side: bool = False, keep_out: KeepOut | None = None) -> Optimum:
         """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world) and
         turning at `omega` (rad/s) to meet the ball at p_b with v_b (m, m/s, world). Cold, from
         three starts (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s)
         seeds them), the best kept; `warm`, from the last solution alone (a cold solve if there
-        is none); `any_side` lifts the side limit for this solve."""
+        is none); `any_side` lifts the side limit for this solve; `keep_out` is where the robot
+        must not go (with `keep_out_discs`), never asked to be farther out than it is now."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
         if warm and self._last is not None:  # θ unwrapped next to the last start's
             ref = float(self._last[0][2, 0])
@@ -204,6 +217,8 @@ class InterceptionOCP:
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
         opti.set_value(self._side_on, 0.0 if any_side else 1.0)
+        if self._walls is not None:
+            self._set_keep_out(keep_out or KeepOut(), p_r, p_b)
         if warm and self._last is not None:
             starts: list[np.ndarray | None] = [None]
         else:
@@ -252,6 +267,23 @@ class InterceptionOCP:
                            none.reshape(0, 3), iterations)
         return dataclasses.replace(best, iterations=iterations)
 
+    def _set_keep_out(self, keep_out: KeepOut, p_r: np.ndarray, p_b: np.ndarray) -> None:
+        """The walls and the discs nearest the segment from the robot to the ball, each shrunk
+        to where the robot is now (unused slots: a point far away)."""
+        assert self._walls is not None and self._discs is not None
+        box = np.full(2, _FAR_M) if keep_out.box is None else keep_out.box
+        self._opti.set_value(self._walls, np.maximum(box, np.abs(p_r)))
+        near = sorted(keep_out.discs,
+                      key=lambda disc: float(segment_distance(disc[0], p_r, p_b)))
+        for j, (centre, radius) in enumerate(self._discs):
+            if j < len(near):
+                c, r = near[j]
+                r = min(r, float(np.hypot(*(p_r - c))))
+            else:
+                c, r = np.full(2, _FAR_M), 0.0
+            self._opti.set_value(centre, c)
+            self._opti.set_value(radius, r)
+
 
 def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
                               v_b: np.ndarray, limits: WheelLimits, chassis: Chassis,
@@ -280,7 +312,12 @@ class RecedingParams:
     `PlanningParams.oblique_side_rad`; met from farther round, robot and ball roll on
     together, the ball pushed, and stop no sooner than it would by itself), while the ball is
     faster than side_speed_m_s (m/s: `PlanningParams.direction_speed_m_s`); a slower one is
-    met from any side (held to a side, the robot circled a ball come almost to rest)."""
+    met from any side (held to a side, the robot circled a ball come almost to rest);
+    keep_out_discs, how many of the obstacles nearest the robot's way the problem keeps the
+    robot out of, with the walls (`InterceptionOCP`; those it leaves out are checked after),
+    while it meets a slow ball from any side (a ball at rest beside an obstacle: the way
+    round it is the problem's; a rolling ball's way to an obstacle is a bounce, mode
+    "planned"'s planner's, and held to its side the problem found no meeting)."""
 
     ahead_m: float = 0.5
     closing_share: float = 0.5
@@ -292,6 +329,7 @@ class RecedingParams:
     wheel_share: float = 0.9
     side_max_rad: float = math.pi / 4
     side_speed_m_s: float = 0.15
+    keep_out_discs: int = 3
 
     def __post_init__(self) -> None:
         for name in ("ahead_m", "position_tol_m", "velocity_tol_m_s", "yaw_rate_tol_rad_s",
@@ -304,6 +342,8 @@ class RecedingParams:
             raise ValueError(f"closing_share must be in [0, 1], got {self.closing_share!r}")
         if self.intervals < 2:
             raise ValueError(f"intervals must be >= 2, got {self.intervals!r}")
+        if self.keep_out_discs < 0:
+            raise ValueError(f"keep_out_discs must be >= 0, got {self.keep_out_discs!r}")
 
 
 @dataclass(frozen=True)
@@ -327,7 +367,7 @@ class RecedingApproach:
     command. A tick whose solve fails goes on along the last solution (noise can make the
     meeting briefly infeasible; a cold solve then may pick another side, and run through the
     ball to it). The ball rolls freely in the problem: the caller checks the path against
-    bounces and walls."""
+    bounces and the goals' nets."""
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
                  receding: RecedingParams = RecedingParams()) -> None:
@@ -346,7 +386,7 @@ class RecedingApproach:
             dataclasses.replace(chassis, torque_nm=share * chassis.torque_nm), meeting,
             receding.intervals, closing_m_s=self.closing_m_s, receding=True,
             clearance_m=receding.clearance_m, yaw_rate_tol_rad_s=receding.yaw_rate_tol_rad_s,
-            side_max_rad=receding.side_max_rad)
+            side_max_rad=receding.side_max_rad, keep_out_discs=receding.keep_out_discs)
         self._meeting = meeting
         self.meeting_m = receding.ahead_m + receding.position_tol_m  # ball to robot, at most
         self._last: Optimum | None = None  # the last solution found
@@ -356,17 +396,21 @@ class RecedingApproach:
         """The next solve is cold."""
         self._last = None
 
-    def step(self, robot: RobotState, ball: BallState, T: float) -> ApproachStep | None:
-        """Solve from this tick's state, T (s) after the last; None if the solve fails and the
-        last solution has run out (the next solve is then cold)."""
+    def step(self, robot: RobotState, ball: BallState, T: float,
+             keep_out: KeepOut | None = None) -> ApproachStep | None:
+        """Solve from this tick's state, T (s) after the last; a ball slower than
+        `RecedingParams.side_speed_m_s` is met from any side, the robot kept out of `keep_out`
+        (walls and obstacles, grown); None if the solve fails and the last solution has run out
+        (the next solve is then cold)."""
         warm = self._last is not None
         t_guess = 2.0
         if not warm:
             bound = min_intercept_time(robot, ball, self.limits, self._meeting)
             t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
+        slow = float(np.hypot(*ball.v)) < self.receding.side_speed_m_s
         opt = self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
-                              warm=warm, omega=robot.omega,
-                              any_side=float(np.hypot(*ball.v)) < self.receding.side_speed_m_s)
+                              warm=warm, omega=robot.omega, any_side=slow,
+                              keep_out=keep_out if slow else None)
         if math.isfinite(opt.t_s):
             self._last, self._age = opt, 0.0
         elif self._last is not None:

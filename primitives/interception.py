@@ -1557,14 +1557,15 @@ class Interceptor:
         (bounces) before contact, or the robot's path goes farther into `_keep_out` than it is."""
         if self.approach is None:
             return None
-        step = self.approach.step(robot, ball, self._T)
+        keep_out = self._keep_out()
+        step = self.approach.step(robot, ball, self._T, keep_out)
         if step is None:
             return None
         prm, pl = self.params, self.params.planning
         t_total = step.t_meet + float(closing_time(
             self.approach.receding.ahead_m, prm.holding_distance_m, prm.contact_speed_m_s,
             pl.closing_decel_m_s2, self.approach.closing_m_s, flat_m=pl.closing_flat_m))
-        times, keep_out = np.append(step.path.times, t_total), self._keep_out()
+        times = np.append(step.path.times, t_total)
         free, _ = predict_ball(ball.p, ball.v, times, self._free_ball)
         real, _ = predict_ball(ball.p, ball.v, times, prm.ball, self._discs)
         if (float(np.max(np.hypot(*(real - free).T))) > _FREE_ROLL_TOL_M

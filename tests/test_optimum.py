@@ -12,6 +12,7 @@ import pytest
 from mermaid_lite.config import BallConfig, RobotConfig
 from mermaid_lite.experiments import SCENARIOS
 from mermaid_lite.chassis import chassis_of
+from primitives.intercept_planning import KeepOut
 from primitives.intercept_optimal import (Chassis, InterceptionOCP, Optimum, RecedingApproach,
                                           RecedingParams, time_optimal_interception)
 from mermaid_lite.scenario import load_scenario
@@ -166,3 +167,44 @@ def test_a_rolling_ball_is_met_from_the_side_it_rolls_to_and_a_slow_one_from_any
     step = approach.step(robot, BallState(p=[0.0, 0.0], v=[slow, 0.0]), 0.04)
     assert step is not None and step.side[0] <= -0.9
     assert step.t_meet < slow / PARAMS.ball.deceleration_m_s2 - 0.2
+
+
+def test_the_receding_approach_goes_round_an_obstacle_in_its_way_and_stays_in_the_field(
+        chassis) -> None:
+    """A ball at rest 9 cm beyond an obstacle that lies between it and the robot (batch run
+    89): the problem keeps the robot's centre out of the obstacle grown by the robot's radius
+    and a margin at every node, so its path is the command (mode "planned"'s planner would
+    take a path into it and spin the robot); near a wall it keeps the robot inside it. Without
+    the keep-out the shortest path runs through the obstacle. A rolling ball, held to its
+    side, is met regardless (its way to an obstacle is a bounce, mode "planned"'s planner's)."""
+    ball = BallState(p=[0.0, 0.0], v=[0.0, 0.0])
+    robot = RobotState(p=[-1.6, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    keep_out = KeepOut(np.array([3.0, 3.0]), ((np.array([-0.45, 0.0]), 0.57),))
+    free = RecedingApproach(LIM, chassis, PARAMS, RecedingParams(keep_out_discs=0)).step(
+        robot, ball, 0.04)
+    assert free is not None and float(np.max(keep_out.excess(free.path.positions))) > 0.3
+    step = RecedingApproach(LIM, chassis, PARAMS).step(robot, ball, 0.04, keep_out)
+    assert step is not None
+    assert float(np.max(keep_out.excess(step.path.positions[1:]))) < 1e-3
+    assert step.t_meet > free.t_meet  # going round costs time
+    robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[1.2, 0.0], omega=0.0)  # towards a wall
+    ball = BallState(p=[0.0, -1.0], v=[0.0, 0.0])
+    free = RecedingApproach(LIM, chassis, PARAMS, RecedingParams(keep_out_discs=0)).step(
+        robot, ball, 0.04)
+    walled = RecedingApproach(LIM, chassis, PARAMS).step(robot, ball, 0.04,
+                                                         KeepOut(np.array([0.35, 3.0])))
+    assert free is not None and float(np.max(free.path.positions[:, 0])) > 0.5
+    assert walled is not None and float(np.max(walled.path.positions[:, 0])) <= 0.35 + 1e-3
+    robot = RobotState(p=[-1.5, 0.0], theta=0.0, v=[0.0, 0.0], omega=0.0)
+    blocked = KeepOut(None, ((np.zeros(2), 0.6),))  # no meeting outside it
+    at_rest = BallState(p=[0.0, 0.0], v=[0.0, 0.0])
+    rolling = BallState(p=[0.0, 0.0], v=[0.6, 0.0])
+    assert RecedingApproach(LIM, chassis, PARAMS).step(robot, at_rest, 0.04, blocked) is None
+    assert RecedingApproach(LIM, chassis, PARAMS).step(robot, rolling, 0.04, blocked) is not None
+
+
+@pytest.mark.parametrize("field, value", [("keep_out_discs", -1), ("side_speed_m_s", 0.0),
+                                          ("wheel_share", 1.5)])
+def test_receding_params_name_the_bad_field(field, value) -> None:
+    with pytest.raises(ValueError, match=field):
+        RecedingParams(**{field: value})
