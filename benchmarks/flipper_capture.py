@@ -8,12 +8,16 @@ centre to ball centre along the robot's x axis (R_f = 0.30 m is the front face):
 - whether it is held by the possession measure (within R_f + 3 cm);
 - where it is and how fast it rolls 2 s after the robot has stopped.
 
-The flippers are the ball's width apart. A slow approach a centimetre off the axis wedges the
-ball between the flipper tips, and the robot pushes it along without it coming in. Pushed in,
-the ball only stops with the robot at C_rr g, because harder braking lets it roll off.
+The flippers are the ball's width apart. A ball a little off the axis first meets a flipper
+tip, the contact's normal almost across the axis; where the flippers' friction takes the push
+(a self-locking wedge: at the default 0.5, a ball up to 1.5-2 cm off), the ball jams between
+the tips and the robot pushes it along without it coming in. At 0.2 it slides to the axis.
+Pushed in, the ball only stops with the robot at C_rr g, because harder braking lets it roll
+off.
 World only (MuJoCo, truth): no processes and no pass/fail.
 
-    .venv/bin/python benchmarks/flipper_capture.py [--rolling-resistance 0.0036]
+    .venv/bin/python benchmarks/flipper_capture.py [--rolling-resistance 0.0036] \
+        [--flipper-friction 0.5]
 """
 
 from __future__ import annotations
@@ -60,9 +64,10 @@ def ball_in_robot_frame(truth: Truth) -> np.ndarray:
     return np.asarray(B(theta).T @ (np.array(ball.position) - np.array([x, y])))
 
 
-def capture(speed_m_s: float, offset_m: float, ball: BallConfig) -> Capture | None:
+def capture(speed_m_s: float, offset_m: float, ball: BallConfig, robot: RobotConfig
+            ) -> Capture | None:
     """One approach; None if the robot never touched the ball."""
-    robot, timing = RobotConfig(), TimingConfig()
+    timing = TimingConfig()
     world = World(FieldConfig(), ball, [RobotEntry("blue", 1, robot, RobotStart(pose=(0, 0, 0)))],
                   BallStart(position=(BALL_AHEAD_M, offset_m)), [], NoiseConfig(), timing, seed=0)
     driver = ActuatorDriver(robot, timing.actuator_period_s, watchdog_s=math.inf)
@@ -98,14 +103,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rolling-resistance", type=float, default=0.0036,
                         help="the ball's C_rr (default: section 7.4's ball, 0.0036)")
+    parser.add_argument("--flipper-friction", type=float, default=RobotConfig().flipper_friction,
+                        help="the flippers' sliding friction on the ball (default: the "
+                             "robot's, %(default)s)")
     args = parser.parse_args()
     ball = msgspec.structs.replace(BallConfig(), rolling_resistance=args.rolling_resistance)
-    print(f"ball C_rr {ball.rolling_resistance}; x: robot centre to ball centre (m), "
-          f"R_f {RobotConfig().ball_holding_distance_m} m")
+    robot = RobotConfig(flipper_friction=args.flipper_friction)
+    print(f"ball C_rr {ball.rolling_resistance}, flipper friction {robot.flipper_friction}; "
+          f"x: robot centre to ball centre (m), R_f {robot.ball_holding_distance_m} m")
     print("speed m/s  offset cm  touched x  carried x  held  end x  rolling m/s")
     for speed in SPEEDS_M_S:
         for offset in OFFSETS_M:
-            c = capture(speed, offset, ball)
+            c = capture(speed, offset, ball, robot)
             if c is None:
                 print(f"{speed:9.2f}  {100 * offset:9.1f}  never touched")
                 continue

@@ -51,6 +51,12 @@ class RobotConfig(_Config, kw_only=True):
     flipper_gap_m: Positive = 0.22  # between the inner faces of the two flippers
     flipper_length_m: Positive = 0.13  # how far the flippers reach beyond the front face
     flipper_thickness_m: Positive = 0.02
+    # Sliding friction of the flippers' inner faces on the ball. A ball pushed in off the axis
+    # meets a tip with the contact's normal nearly across the axis (its tangent 0.31 at 5 mm
+    # off, 0.46 at 1 cm); roughly where the friction exceeds it, the ball wedges between the
+    # tips instead of sliding to the axis. Lower, a robot turning about a dribbled ball loses
+    # it more often (docs/experiments.md 7.4).
+    flipper_friction: Positive = 0.5
     ball_radius_m: Positive = 0.11  # the ball the robot is built for (R_f uses it)
 
     def __post_init__(self) -> None:

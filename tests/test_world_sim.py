@@ -31,8 +31,9 @@ def make_world(
     obstacles: Sequence[ObstacleSpec] = (),
     field: FieldConfig = FieldConfig(),
     seed: int = 0,
+    ball_config: BallConfig = BallConfig(),
 ) -> World:
-    return World(field, BallConfig(), robots, ball, obstacles, NoiseConfig(), TIMING, seed)
+    return World(field, ball_config, robots, ball, obstacles, NoiseConfig(), TIMING, seed)
 
 
 def robot(pose: tuple[float, float, float], velocity=(0.0, 0.0, 0.0), team="blue", id=1,
@@ -345,6 +346,33 @@ def test_ball_fits_between_the_flippers_and_stays() -> None:
     assert deepest > -0.002  # 2 mm of soft-contact penetration at most
     assert world.truth().ball.position == pytest.approx((holding, 0.0), abs=0.01)
     assert world.truth().collisions == 0  # the ball does not count
+
+
+@pytest.mark.parametrize("offset_m", [0.01, 0.015])
+@pytest.mark.parametrize(("friction", "slides_in"), [(0.2, True), (0.5, False)])
+def test_a_ball_pushed_in_off_the_axis_slides_in_only_on_smooth_flippers(
+        friction: float, slides_in: bool, offset_m: float) -> None:
+    """Driven at 0.2 m/s into a ball at rest 1-1.5 cm off its axis (section 7.4's ball, which
+    rolls on easily), the robot brings it within 2 cm of the face within a second if a flipper
+    tip's contact angle (tangent 0.46-0.59) is steeper than the flippers' friction (0.2); at
+    0.5 the ball wedges between the tips and is pushed along 2.7-4.4 cm out."""
+    ball = BallConfig(rolling_resistance=0.0036)
+    config = RobotConfig(flipper_friction=friction)
+    world = make_world([robot((0.0, 0.0, 0.0), config=config)],
+                       ball=BallStart(position=(0.6, offset_m)), ball_config=ball)
+    each_tick = ramp_towards(world, wheel_speeds_for((0.2, 0.0, 0.0)))
+
+    def ball_x() -> float:
+        r, b = world.truth().robots[0], world.truth().ball
+        return b.position[0] - r.pose[0]
+
+    run_until(world, lambda: world.truth().robots[0].ball_contact, 300, each_tick)
+    closest = math.inf
+    for _ in range(100):
+        each_tick()
+        world.advance()
+        closest = min(closest, ball_x())
+    assert (closest <= ROBOT.ball_holding_distance_m + 0.02) == slides_in
 
 
 # ---------------------------------------------------------------------------------------------

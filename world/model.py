@@ -54,7 +54,7 @@ BALL_PRIORITY = 1
 HARD_PRIORITY = 2  # obstacles, goals, walls
 ROBOT_PRIORITY = 3
 FLOOR_FRICTION = (1.0, 0.005, 0.0001)  # sliding, torsional (m), rolling (m)
-ROBOT_FRICTION = (0.5, 0.005, 0.0001)  # chassis, flippers, kicker
+ROBOT_FRICTION = (0.5, 0.005, 0.0001)  # chassis and kicker (the flippers: RobotConfig)
 HARD_FRICTION = (0.3, 0.005, 0.0001)
 # Time constant (s), damping ratio: a soft, lightly damped spring, so the ball rebounds. The
 # discrete integrator adds damping of order h / time constant, and replaces rows whose time
@@ -467,9 +467,10 @@ def _add_robot(
         _add_wheel(body, contact, actuator, robot, i, gamma)
 
 
-def _robot_geom(parent: ET.Element, name: str, rgba: tuple[float, ...], **attrs: str) -> None:
+def _robot_geom(parent: ET.Element, name: str, rgba: tuple[float, ...],
+                sliding_friction: float = ROBOT_FRICTION[0], **attrs: str) -> None:
     ET.SubElement(parent, "geom", name=name, rgba=_vec(*rgba), priority=str(ROBOT_PRIORITY),
-                  friction=_vec(*ROBOT_FRICTION), **attrs)
+                  friction=_vec(sliding_friction, *ROBOT_FRICTION[1:]), **attrs)
 
 
 def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotConfig) -> None:
@@ -497,8 +498,9 @@ def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
     """Two passive flippers; their inner faces are flipper_gap_m apart."""
     for side, sign in (("left", 1.0), ("right", -1.0)):
         centre, half = flipper_box(cfg, sign)
-        _robot_geom(body, prefix + f"flipper_{side}", PART_RGBA, type="box",
-                    mass=_num(FLIPPER_MASS_KG), pos=_vec(*centre), size=_vec(*half))
+        _robot_geom(body, prefix + f"flipper_{side}", PART_RGBA, cfg.flipper_friction,
+                    type="box", mass=_num(FLIPPER_MASS_KG), pos=_vec(*centre),
+                    size=_vec(*half))
 
 
 def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> None:
