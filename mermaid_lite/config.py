@@ -57,6 +57,11 @@ class RobotConfig(_Config, kw_only=True):
     # tips instead of sliding to the axis. Lower, a robot turning about a dribbled ball loses
     # it more often (docs/experiments.md 7.4).
     flipper_friction: Positive = 0.5
+    # A smooth tip: the flippers' last flipper_tip_length_m (0: none) slide on the ball with
+    # flipper_tip_friction instead, so a ball met off the axis slides in, while the faces a
+    # held ball lies against keep their grip.
+    flipper_tip_length_m: NonNegative = 0.0
+    flipper_tip_friction: Positive = 0.2
     ball_radius_m: Positive = 0.11  # the ball the robot is built for (R_f uses it)
 
     def __post_init__(self) -> None:
@@ -64,6 +69,8 @@ class RobotConfig(_Config, kw_only=True):
             raise ValueError("wheel_angles_rad needs at least 3 wheels")
         if self.flipper_gap_m < 2.0 * self.ball_radius_m - 1e-9:
             raise ValueError("flipper_gap_m is narrower than the ball's diameter")
+        if self.flipper_tip_length_m >= self.flipper_length_m:
+            raise ValueError("flipper_tip_length_m must be shorter than flipper_length_m")
 
     @property
     def n_wheels(self) -> int:

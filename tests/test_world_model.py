@@ -137,6 +137,25 @@ def test_flippers_leave_exactly_the_gap_in_front_of_the_front_face() -> None:
     assert 1.0 - dist == pytest.approx(ROBOT.chassis_apothem_m)
 
 
+def test_a_smooth_tip_has_its_own_friction_and_leaves_the_flippers_mass_and_shape() -> None:
+    tipped = RobotConfig(flipper_tip_length_m=0.006, flipper_tip_friction=0.2)
+    m, d = one_robot(config=tipped)
+    z = tipped.ball_radius_m
+    tip = tipped.chassis_apothem_m + tipped.flipper_length_m
+    for sign in (1.0, -1.0):
+        for x, friction in ((tip - 0.003, 0.2), (tip - 0.009, tipped.flipper_friction)):
+            dist, name = ray(m, d, [x, 0.0, z], [0.0, sign, 0.0])
+            assert dist == pytest.approx(tipped.flipper_gap_m / 2.0), name
+            assert m.geom(name).friction[0] == pytest.approx(friction), name
+    body = m.body(model.chassis_body("blue", 1)).id
+    assert m.body_subtreemass[body] == pytest.approx(tipped.mass_kg)
+    y = tipped.flipper_gap_m / 2.0 + tipped.flipper_thickness_m / 2.0
+    dist, name = ray(m, d, [1.0, y, z], [-1.0, 0.0, 0.0])
+    assert 1.0 - dist == pytest.approx(tip) and name.endswith("_tip")
+    with pytest.raises(ValueError, match="flipper_tip_length_m"):
+        RobotConfig(flipper_tip_length_m=tipped.flipper_length_m)
+
+
 def test_kicker_is_held_retracted_by_a_position_servo() -> None:
     m, _ = one_robot()
     joint = m.joint(model.kicker_joint("blue", 1))

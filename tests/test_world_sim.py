@@ -349,15 +349,18 @@ def test_ball_fits_between_the_flippers_and_stays() -> None:
 
 
 @pytest.mark.parametrize("offset_m", [0.01, 0.015])
-@pytest.mark.parametrize(("friction", "slides_in"), [(0.2, True), (0.5, False)])
-def test_a_ball_pushed_in_off_the_axis_slides_in_only_on_smooth_flippers(
-        friction: float, slides_in: bool, offset_m: float) -> None:
+@pytest.mark.parametrize(("friction", "tip_m", "slides_in"),
+                         [(0.2, 0.0, True), (0.5, 0.0, False), (0.5, 0.006, True)])
+def test_a_ball_pushed_in_off_the_axis_slides_in_only_past_smooth_tips(
+        friction: float, tip_m: float, slides_in: bool, offset_m: float) -> None:
     """Driven at 0.2 m/s into a ball at rest 1-1.5 cm off its axis (section 7.4's ball, which
     rolls on easily), the robot brings it within 2 cm of the face within a second if a flipper
-    tip's contact angle (tangent 0.46-0.59) is steeper than the flippers' friction (0.2); at
-    0.5 the ball wedges between the tips and is pushed along 2.7-4.4 cm out."""
+    tip's contact angle (tangent 0.46-0.59) is steeper than the tip's friction (0.2: the whole
+    flipper, or its last 6 mm alone); at 0.5 the ball wedges between the tips and is pushed
+    along 2.7-4.4 cm out."""
     ball = BallConfig(rolling_resistance=0.0036)
-    config = RobotConfig(flipper_friction=friction)
+    config = RobotConfig(flipper_friction=friction, flipper_tip_length_m=tip_m,
+                         flipper_tip_friction=0.2)
     world = make_world([robot((0.0, 0.0, 0.0), config=config)],
                        ball=BallStart(position=(0.6, offset_m)), ball_config=ball)
     each_tick = ramp_towards(world, wheel_speeds_for((0.2, 0.0, 0.0)))

@@ -495,12 +495,19 @@ def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotCon
 
 
 def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
-    """Two passive flippers; their inner faces are flipper_gap_m apart."""
+    """Two passive flippers; their inner faces are flipper_gap_m apart. Each is one box, or a
+    face and a smooth tip (flipper_tip_length_m) of its own friction, the mass shared by length."""
+    tip = cfg.flipper_tip_length_m
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        centre, half = flipper_box(cfg, sign)
-        _robot_geom(body, prefix + f"flipper_{side}", PART_RGBA, cfg.flipper_friction,
-                    type="box", mass=_num(FLIPPER_MASS_KG), pos=_vec(*centre),
-                    size=_vec(*half))
+        (x, y, z), (hx, hy, hz) = flipper_box(cfg, sign)
+        parts = [(f"flipper_{side}", x - tip / 2.0, hx - tip / 2.0, cfg.flipper_friction)]
+        if tip > 0.0:
+            parts.append((f"flipper_{side}_tip", x + hx - tip / 2.0, tip / 2.0,
+                          cfg.flipper_tip_friction))
+        for name, part_x, part_hx, friction in parts:
+            _robot_geom(body, prefix + name, PART_RGBA, friction, type="box",
+                        mass=_num(FLIPPER_MASS_KG * part_hx / hx), pos=_vec(part_x, y, z),
+                        size=_vec(part_hx, hy, hz))
 
 
 def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> None:
