@@ -17,7 +17,7 @@ off.
 World only (MuJoCo, truth): no processes and no pass/fail.
 
     .venv/bin/python benchmarks/flipper_capture.py [--rolling-resistance 0.0036] \
-        [--flipper-friction 0.5] [--flipper-tip-length 0.006] [--flipper-tip-friction 0.2]
+        [--flipper-gap 0.22] [--flipper-friction 0.5] [--flipper-tip-length 0.006] [--flipper-tip-friction 0.2]
 """
 
 from __future__ import annotations
@@ -106,6 +106,9 @@ def main() -> None:
     parser.add_argument("--flipper-friction", type=float, default=RobotConfig().flipper_friction,
                         help="the flippers' sliding friction on the ball (default: the "
                              "robot's, %(default)s)")
+    parser.add_argument("--flipper-gap", type=float, default=RobotConfig().flipper_gap_m,
+                        help="between the flippers' inner faces (m; default: the robot's, "
+                             "%(default)s, the ball's diameter)")
     parser.add_argument("--flipper-tip-length", type=float,
                         default=RobotConfig().flipper_tip_length_m,
                         help="length (m) of the flippers' smooth tips, 0 for none (default: "
@@ -115,10 +118,11 @@ def main() -> None:
                         help="the smooth tips' sliding friction (default: %(default)s)")
     args = parser.parse_args()
     ball = msgspec.structs.replace(BallConfig(), rolling_resistance=args.rolling_resistance)
-    robot = RobotConfig(flipper_friction=args.flipper_friction,
+    robot = RobotConfig(flipper_gap_m=args.flipper_gap, flipper_friction=args.flipper_friction,
                         flipper_tip_length_m=args.flipper_tip_length,
                         flipper_tip_friction=args.flipper_tip_friction)
-    print(f"ball C_rr {ball.rolling_resistance}, flipper friction {robot.flipper_friction}, "
+    print(f"ball C_rr {ball.rolling_resistance}, flippers {robot.flipper_gap_m} m apart, "
+          f"friction {robot.flipper_friction}, "
           f"tips {robot.flipper_tip_length_m} m at {robot.flipper_tip_friction}; "
           f"x: robot centre to ball centre (m), R_f {robot.ball_holding_distance_m} m")
     print("speed m/s  offset cm  touched x  carried x  held  end x  rolling m/s")
