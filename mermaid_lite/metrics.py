@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mermaid_lite.messages import Command, RunInfo, Truth
+from primitives.dribbling import between_flippers
 from primitives.kinematics import wrap_angle
 
 AXES = ("x", "y", "theta")
@@ -232,14 +233,8 @@ class RunMetrics:
 
     def _between_flippers(self, margin_m: float) -> np.ndarray:
         """Per tick: the ball centre within R_f + margin of the robot centre, inside the flippers."""
-        robot = self.info.robot
-        pose, ball = np.array(self.poses), np.array(self.balls)
-        offset = ball[:, :2] - pose[:, :2]
-        bearing = np.array([wrap_angle(a) for a in
-                            np.arctan2(offset[:, 1], offset[:, 0]) - pose[:, 2]])
-        half_angle = math.atan2(robot.flipper_gap_m / 2.0, robot.ball_holding_distance_m)
-        return ((np.linalg.norm(offset, axis=1) <= robot.ball_holding_distance_m + margin_m)
-                & (np.abs(bearing) <= half_angle))
+        return between_flippers(np.array(self.poses), np.array(self.balls)[:, :2],
+                                self.info.robot, margin_m)
 
     def _intercept(self) -> dict[str, Any]:
         """Possession (ball held between the flippers, moving with the robot) and its timing."""
@@ -254,15 +249,13 @@ class RunMetrics:
         at_rest = (held & (np.linalg.norm(velocity[:, :2], axis=1) < params.rest_speed_m_s)
                    & (np.linalg.norm(ball[:, 2:], axis=1) < params.rest_speed_m_s))
         stopped = None if start is None else first_held(t, at_rest & (t >= start), 0.0)
-        switches = [{"t": b_t, "from": a, "to": b}
-                    for (_, a), (b_t, b) in zip(self.primitives, self.primitives[1:]) if a != b]
         touches = premature_touches(t, np.array(self.ball_contacts),
                                     self._between_flippers(PREMATURE_CHANNEL_MARGIN_M), start)
         return {
             "success": start is not None,
             "time_s": start,
             "stopped_s": stopped,
-            "mode_switches": switches,
+            "mode_switches": self._mode_switches(),
             "premature_touches": touches,
         }
 
@@ -286,7 +279,13 @@ class RunMetrics:
             "ball_out_of_possession_s": longest_run(t, ~held),
             "path_length_m": path_length(pose[:, :2]),
             "ball_path_length_m": path_length(ball[:, :2]),
+            "mode_switches": self._mode_switches(),
         }
+
+    def _mode_switches(self) -> list[dict[str, Any]]:
+        """Each change of the navigation primitive in use: {t, from, to}."""
+        return [{"t": b_t, "from": a, "to": b}
+                for (_, a), (b_t, b) in zip(self.primitives, self.primitives[1:]) if a != b]
 
 
     def _avoid(self) -> dict[str, Any]:

@@ -135,6 +135,7 @@ class DribbleTaskParams(_Section, kw_only=True):
     arrive_band_m: Positive = 0.20  # ball centre within this of the goal, still held
     possession_margin_m: Positive = 0.03  # ball centre within R_f + this, inside the flippers
     lost_after_s: Positive = 0.5  # out of possession longer than this: the ball is lost
+    recover: bool = True  # a lost ball is intercepted, then dribbled on (not in the thesis)
 
 
 class AvoidanceSpec(_Section, kw_only=True):

@@ -99,6 +99,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mermaid_lite.config import BallConfig, RobotConfig
 from primitives.kinematics import B, B_dot, Matrix, Vector, check_period, wheel_jacobian, wrap_angle
@@ -508,6 +509,23 @@ def rest_point(p_b: Vector, v_b: Vector, brake: float) -> Vector:
     p_b + v_b |v_b| / (2 C_rr g): (4.1)-(4.2) with f = 0 integrated until the ball stops.
     """
     return np.asarray(p_b + v_b * float(np.linalg.norm(v_b)) / (2.0 * brake))
+
+
+def between_flippers(pose: ArrayLike, ball_p: ArrayLike, robot: RobotConfig,
+                     margin_m: float) -> np.ndarray:
+    """Whether the ball is held: its centre within R_f + margin_m of the robot's and inside the
+    flippers' angle, atan2(gap / 2, R_f) off the robot's x axis (possession, sections 4.2-4.3).
+
+    pose (..., 3): x, y (m, world), θ (rad); ball_p (..., 2) (m, world); broadcast together.
+    """
+    pose, ball = np.asarray(pose, dtype=np.float64), np.asarray(ball_p, dtype=np.float64)
+    dx, dy = ball[..., 0] - pose[..., 0], ball[..., 1] - pose[..., 1]
+    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+    ahead, across = c * dx + s * dy, c * dy - s * dx  # the ball in the robot's frame
+    r_f = robot.ball_holding_distance_m
+    half_angle = math.atan2(robot.flipper_gap_m / 2.0, r_f)
+    return np.asarray((np.hypot(dx, dy) <= r_f + margin_m)
+                      & (np.abs(np.arctan2(across, ahead)) <= half_angle))
 
 
 def ball_acceleration_estimate(v_b: Vector, ball: BallConfig, T: float) -> Vector:

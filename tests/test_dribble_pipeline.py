@@ -42,3 +42,22 @@ def test_table5_pushes_the_ball_to_the_goal_without_losing_it(tmp_path):
         theta_b = math.remainder(math.atan2(dy, dx) - r["theta_rad"], math.tau)
         assert abs(math.hypot(dx, dy) - R_F) <= HELD_M, r
         assert abs(theta_b) <= 0.05, r
+
+
+def test_a_ball_away_from_the_robot_is_intercepted_then_dribbled_to_the_goal(tmp_path):
+    scenario = SCENARIOS / "dribble_recover.toml"
+    run_ok("scenario", "run", str(scenario), "--out", str(tmp_path))
+    m = metrics(tmp_path)
+    assert m["success"], m
+    assert m["collisions"] == 0, m
+    modes = [s["to"] for s in m["mode_switches"]]
+    assert "closing" in modes and "pushing" in modes, m
+    assert modes.index("closing") < modes.index("pushing"), m
+
+    # The scenario needs the recovery: the thesis' dribbling alone does not get the ball from
+    # beside the robot to the goal.
+    run_ok("scenario", "run", str(scenario), "--out", str(tmp_path / "alone"),
+           "--set", "dribble.recover=false")
+    alone = metrics(tmp_path / "alone")
+    assert not alone["success"], alone
+    assert not any(s["to"] == "closing" for s in alone["mode_switches"]), alone

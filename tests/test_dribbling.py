@@ -33,6 +33,7 @@ from primitives.dribbling import (
     DribbleParams,
     RobotState,
     admissible_ball_motion,
+    between_flippers,
     coast_standoff,
     constraint_errors,
     constraint_jacobian,
@@ -754,3 +755,20 @@ def test_table5_with_measurement_noise(seed: int) -> None:
     assert np.max(run.ball[:, 0]) < 0.10  # it does not roll past the goal
     assert run.peak_wheel_accel <= ACC_MAX * (1 + 1e-9)
     assert run.peak_wheel_speed <= SPEED_MAX
+
+
+def test_a_ball_is_held_only_at_the_face_and_inside_the_flippers_angle():
+    robot = RobotConfig()  # R_f 0.30 m, flippers 0.22 m apart: half angle atan(0.11 / 0.30)
+    half = math.atan2(0.11, 0.30)
+    facing_north = (1.0, 2.0, math.pi / 2)
+
+    def at(r, bearing):
+        return (1.0 + r * math.cos(math.pi / 2 + bearing), 2.0 + r * math.sin(math.pi / 2 + bearing))
+    assert between_flippers(facing_north, at(0.30, 0.0), robot, 0.03)
+    assert between_flippers(facing_north, at(0.329, -half + 0.01), robot, 0.03)
+    assert not between_flippers(facing_north, at(0.34, 0.0), robot, 0.03)  # beyond the margin
+    assert not between_flippers(facing_north, at(0.30, half + 0.01), robot, 0.03)
+    assert not between_flippers(facing_north, at(0.30, math.pi), robot, 0.03)  # behind it
+    poses = np.array([facing_north, (0.0, 0.0, 0.0)])
+    balls = np.array([at(0.30, 0.0), (0.0, 0.30)])  # held; beside the second robot
+    assert between_flippers(poses, balls, robot, 0.03).tolist() == [True, False]

@@ -1,5 +1,6 @@
 """The behaviour / primitive-action runtime, driven with scripted beliefs and single ticks."""
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -8,10 +9,12 @@ from mermaid_lite.messages import BallEstimate, BallRelative, ObstacleEstimate, 
 from mermaid_lite.navigation.actions import (GOAL_MARGIN_FLOOR_M, AvoidObstacles, DribbleBall,
                                              GoToPosture, Hold, InterceptBall, Status,
                                              TrackObject, obstacles_for_goal)
-from mermaid_lite.navigation.behaviours import Behaviour, SingleAction, behaviour_for
+from mermaid_lite.navigation.behaviours import (Behaviour, DribbleAndRecover, SingleAction,
+                                                behaviour_for)
 from mermaid_lite.navigation.beliefs import Beliefs
 from mermaid_lite.navigation.runtime import Runtime
-from mermaid_lite.scenario import AvoidanceSpec, Goal, InterceptParams, StabilizeParams, TrackParams
+from mermaid_lite.scenario import (AvoidanceSpec, DribbleTaskParams, Goal, InterceptParams,
+                                   StabilizeParams, TrackParams)
 from plant import drive
 from primitives.avoidance import AvoidanceParams
 from primitives.kinematics import discrete_position_step, wrap_angle
@@ -104,6 +107,55 @@ def test_roster_entries_pick_their_behaviour():
                           BallConfig())
     assert track.name == "track" and isinstance(track.update(b).inner, TrackObject)
     assert behaviour_for(RosterEntry(team="blue", id=2, task="idle"), robot, BallConfig()).name == "idle"
+
+
+def _ball_at(t, position):
+    ball = BallEstimate(position=position, velocity=(0.0, 0.0), acceleration=(0.0, 0.0),
+                        sigma=0.01, age_s=0.0)
+    return Beliefs(t=t, pose=np.zeros(3), velocity=np.zeros(3), ball=ball)
+
+
+class Scripted(Hold):
+    """An action whose status the test sets."""
+
+    def __init__(self, name):
+        self.name, self.outcome = name, Status.RUNNING
+
+    def status(self):
+        return self.outcome
+
+
+def test_a_ball_lost_for_longer_than_the_task_allows_is_intercepted_then_dribbled_on():
+    dribble, recover = Scripted("dribble"), Scripted("recover")
+    task = DribbleTaskParams()  # lost after 0.5 s out of possession
+    behaviour = DribbleAndRecover(dribble, recover, RobotConfig(), task)
+    runtime = Runtime(behaviour, 0.04)
+    held, away = (0.30, 0.0), (0.30, 0.25)  # at the face; beside it, off the flippers' angle
+    assert runtime.step(_ball_at(0.0, held), 0.0).action == "dribble"
+    for t in (1.0, 1.3):  # a slip shorter than lost_after_s, twice: the dribble's own to fix
+        assert runtime.step(_ball_at(t, away), t).action == "dribble"
+    assert runtime.step(_ball_at(1.4, held), 1.4).action == "dribble"
+    for t in (2.0, 2.3, 2.5):
+        assert runtime.step(_ball_at(t, away), t).action == "dribble"
+    assert runtime.step(_ball_at(2.56, away), 2.56).action == "recover"
+    recover.outcome = Status.SUCCESS  # stopped with the ball: not yet the task's success
+    assert runtime.step(_ball_at(3.0, held), 3.0).status is Status.RUNNING
+    dribble.outcome = Status.SUCCESS
+    decision = runtime.step(_ball_at(3.04, held), 3.04)
+    assert (decision.action, decision.status) == ("dribble", Status.SUCCESS)
+
+
+def test_a_dribble_entry_recovers_the_ball_by_interception_unless_told_not_to():
+    robot, entry = RobotConfig(), RosterEntry(team="blue", id=1, task="dribble",
+                                              goal=Goal(position=(0, 0)))
+    behaviour = behaviour_for(entry, robot, BallConfig())
+    assert isinstance(behaviour, DribbleAndRecover)
+    assert isinstance(behaviour.dribble, DribbleBall)  # it steers the ball round obstacles itself
+    assert isinstance(behaviour.recover, AvoidObstacles)
+    assert isinstance(behaviour.recover.inner, InterceptBall)
+    thesis = behaviour_for(msgspec.structs.replace(entry, dribble=DribbleTaskParams(recover=False)),
+                           robot, BallConfig())
+    assert isinstance(thesis, SingleAction) and isinstance(thesis.action, DribbleBall)
 
 
 def _object(t):

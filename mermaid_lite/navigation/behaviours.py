@@ -15,8 +15,11 @@ import numpy as np
 from mermaid_lite.config import BallConfig, FieldConfig, RobotConfig
 from mermaid_lite.messages import RosterEntry
 from mermaid_lite.navigation.actions import (AvoidObstacles, DribbleBall, GoToPosture, Hold,
-                                             InterceptBall, PrimitiveAction, TrackObject)
+                                             InterceptBall, PrimitiveAction, Status,
+                                             TrackObject)
 from mermaid_lite.navigation.beliefs import Beliefs
+from mermaid_lite.scenario import DribbleTaskParams
+from primitives.dribbling import between_flippers
 
 
 class Behaviour(abc.ABC):
@@ -25,6 +28,11 @@ class Behaviour(abc.ABC):
     @abc.abstractmethod
     def update(self, beliefs: Beliefs) -> PrimitiveAction:
         """The primitive action that should drive the robot now (fast, no control work)."""
+
+    def status(self, action: PrimitiveAction) -> Status:
+        """The task's outcome so far, after `action` (the one in charge) has stepped: by
+        default the action's own."""
+        return action.status()
 
 
 class SingleAction(Behaviour):
@@ -38,6 +46,46 @@ class SingleAction(Behaviour):
         return self.action
 
 
+class DribbleAndRecover(Behaviour):
+    """Dribble the ball to its goal (4.3) and, when it has got away, get it back first.
+
+    The thesis' dribbling corrects small slips itself (the recovery of 4.51), but not a ball
+    left beside the robot: turning hard about it, the robot swept it off with a flipper (the
+    dribble batch's run 10, into a goal). Not in the thesis: a ball estimated out of possession
+    (`between_flippers`, the task's margin) for longer than the task's lost_after_s, the
+    metric's loss, is intercepted (4.1-4.2: approach, closing law and hold); once the robot
+    has stopped with it, the dribble starts again. Recovering is not the task's success.
+    """
+
+    name = "dribble"
+
+    def __init__(self, dribble: PrimitiveAction, recover: PrimitiveAction, robot: RobotConfig,
+                 task: DribbleTaskParams) -> None:
+        self.dribble, self.recover = dribble, recover
+        self._robot, self._task = robot, task
+        self._active = dribble
+        self._out_since: float | None = None  # when the ball was last seen leaving possession
+
+    def update(self, beliefs: Beliefs) -> PrimitiveAction:
+        if self._active is self.recover:
+            if self.recover.status() is Status.SUCCESS:
+                self._active, self._out_since = self.dribble, None
+            return self._active
+        ball = beliefs.ball
+        held = ball is None or bool(between_flippers(beliefs.pose, ball.position, self._robot,
+                                                     self._task.possession_margin_m))
+        if held:
+            self._out_since = None
+        elif self._out_since is None:
+            self._out_since = beliefs.t
+        elif beliefs.t - self._out_since > self._task.lost_after_s:
+            self._active = self.recover
+        return self._active
+
+    def status(self, action: PrimitiveAction) -> Status:
+        return Status.RUNNING if action is self.recover else action.status()
+
+
 def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfig,
                   field: FieldConfig | None = None, camera_range_m: float = math.inf
                   ) -> Behaviour:
@@ -49,10 +97,20 @@ def behaviour_for(entry: RosterEntry | None, robot: RobotConfig, ball: BallConfi
     action = task_action(entry, robot, ball, field, camera_range_m)
     if action is None:
         return SingleAction("idle", Hold())
-    if entry.avoidance.method != "none" and entry.task != "dribble":
-        action = AvoidObstacles(action, robot, entry.avoidance.method,
-                                entry.avoidance.safety_margin_m)
-    return SingleAction(entry.task, action)
+    if entry.task != "dribble":  # the dribble steers the ball round obstacles itself (5.5)
+        return SingleAction(entry.task, _avoiding(action, entry, robot))
+    if not entry.dribble.recover:
+        return SingleAction(entry.task, action)
+    recover = InterceptBall(entry.intercept, robot, ball, field, camera_range_m)
+    return DribbleAndRecover(action, _avoiding(recover, entry, robot), robot, entry.dribble)
+
+
+def _avoiding(action: PrimitiveAction, entry: RosterEntry, robot: RobotConfig
+              ) -> PrimitiveAction:
+    """The action wrapped by the entry's obstacle avoidance, unless it turns it off."""
+    if entry.avoidance.method == "none":
+        return action
+    return AvoidObstacles(action, robot, entry.avoidance.method, entry.avoidance.safety_margin_m)
 
 
 def task_action(entry: RosterEntry, robot: RobotConfig, ball: BallConfig,

@@ -41,4 +41,4 @@ class Runtime:
             action.initialise(beliefs)
             self.active = action
         command = action.step(beliefs, period)
-        return Decision(command, period, action.name, action.status())
+        return Decision(command, period, action.name, self.behaviour.status(action))
