@@ -135,7 +135,8 @@ class DribbleTaskParams(_Section, kw_only=True):
     arrive_band_m: Positive = 0.20  # ball centre within this of the goal, still held
     possession_margin_m: Positive = 0.03  # ball centre within R_f + this, inside the flippers
     lost_after_s: Positive = 0.5  # out of possession longer than this: the ball is lost
-    recover: bool = True  # a lost ball is intercepted, then dribbled on (not in the thesis)
+    recover: bool = True  # a ball out of reach is intercepted, then dribbled on (not in the thesis)
+    recover_reach_m: Positive = 0.20  # out of reach: beyond R_f + this, or outside the flippers
 
 
 class AvoidanceSpec(_Section, kw_only=True):

@@ -125,13 +125,16 @@ class Scripted(Hold):
         return self.outcome
 
 
-def test_a_ball_lost_for_longer_than_the_task_allows_is_intercepted_then_dribbled_on():
+def test_a_ball_out_of_reach_for_longer_than_the_task_allows_is_intercepted_then_dribbled_on():
     dribble, recover = Scripted("dribble"), Scripted("recover")
-    task = DribbleTaskParams()  # lost after 0.5 s out of possession
+    task = DribbleTaskParams()  # out of reach for 0.5 s: beyond R_f + 0.2 m or off the flippers
     behaviour = DribbleAndRecover(dribble, recover, RobotConfig(), task)
     runtime = Runtime(behaviour, 0.04)
     held, away = (0.30, 0.0), (0.30, 0.25)  # at the face; beside it, off the flippers' angle
+    ahead = (0.48, 0.0)  # out of possession, but in front: the dribble's own recovery (4.51)
     assert runtime.step(_ball_at(0.0, held), 0.0).action == "dribble"
+    for t in (0.2, 0.6, 0.9):
+        assert runtime.step(_ball_at(t, ahead), t).action == "dribble"
     for t in (1.0, 1.3):  # a slip shorter than lost_after_s, twice: the dribble's own to fix
         assert runtime.step(_ball_at(t, away), t).action == "dribble"
     assert runtime.step(_ball_at(1.4, held), 1.4).action == "dribble"
@@ -143,6 +146,11 @@ def test_a_ball_lost_for_longer_than_the_task_allows_is_intercepted_then_dribble
     dribble.outcome = Status.SUCCESS
     decision = runtime.step(_ball_at(3.04, held), 3.04)
     assert (decision.action, decision.status) == ("dribble", Status.SUCCESS)
+    recover.outcome = Status.RUNNING
+    far_ahead = (0.52, 0.0)  # straight ahead, but beyond the reach
+    for t in (4.0, 4.3, 4.5):
+        assert runtime.step(_ball_at(t, far_ahead), t).action == "dribble"
+    assert runtime.step(_ball_at(4.56, far_ahead), 4.56).action == "recover"
 
 
 def test_a_dribble_entry_recovers_the_ball_by_interception_unless_told_not_to():

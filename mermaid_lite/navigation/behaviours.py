@@ -47,14 +47,18 @@ class SingleAction(Behaviour):
 
 
 class DribbleAndRecover(Behaviour):
-    """Dribble the ball to its goal (4.3) and, when it has got away, get it back first.
+    """Dribble the ball to its goal (4.3) and, when it has got out of reach, get it back first.
 
-    The thesis' dribbling corrects small slips itself (the recovery of 4.51), but not a ball
-    left beside the robot: turning hard about it, the robot swept it off with a flipper (the
-    dribble batch's run 10, into a goal). Not in the thesis: a ball estimated out of possession
-    (`between_flippers`, the task's margin) for longer than the task's lost_after_s, the
-    metric's loss, is intercepted (4.1-4.2: approach, closing law and hold); once the robot
-    has stopped with it, the dribble starts again. Recovering is not the task's success.
+    The thesis' dribbling corrects small slips itself (the recovery of 4.51 closes on a ball in
+    front of the flippers), but not a ball beside the robot or well away from it: turning hard
+    about it, the robot swept it off with a flipper (the dribble batch's run 10, into a goal),
+    or chased it round the field. Not in the thesis: a ball estimated out of reach (outside
+    the flippers' angle or farther than the task's recover_reach_m from the face,
+    `between_flippers`) for longer than the task's lost_after_s is intercepted (4.1-4.2:
+    approach, closing law and hold); once the robot has braked with it, the dribble starts
+    again. A slip in front of the flippers is left to the dribble: the interception, which
+    knows nothing of the ball's clearance, would push it on while it brakes (run 49: into an
+    obstacle). Recovering is not the task's success.
     """
 
     name = "dribble"
@@ -64,17 +68,17 @@ class DribbleAndRecover(Behaviour):
         self.dribble, self.recover = dribble, recover
         self._robot, self._task = robot, task
         self._active = dribble
-        self._out_since: float | None = None  # when the ball was last seen leaving possession
+        self._out_since: float | None = None  # when the ball was last seen leaving reach
 
     def update(self, beliefs: Beliefs) -> PrimitiveAction:
         if self._active is self.recover:
             if self.recover.status() is Status.SUCCESS:
                 self._active, self._out_since = self.dribble, None
             return self._active
-        ball = beliefs.ball
-        held = ball is None or bool(between_flippers(beliefs.pose, ball.position, self._robot,
-                                                     self._task.possession_margin_m))
-        if held:
+        ball = beliefs.ball  # unseen: no evidence that it got away, the dribble waits for it
+        within_reach = ball is None or bool(between_flippers(
+            beliefs.pose, ball.position, self._robot, self._task.recover_reach_m))
+        if within_reach:
             self._out_since = None
         elif self._out_since is None:
             self._out_since = beliefs.t
