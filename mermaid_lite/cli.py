@@ -8,7 +8,8 @@
     mermaid-lite record --out DIR                      record a run (rerun + metrics)
     mermaid-lite experiment stabilize --out DIR        a thesis experiment beside its numbers
 
-Exit codes: 0 success, 1 the run failed, 2 bad command line, configuration or scenario.
+Exit codes: 0 the command ran (whether the task succeeded is in metrics.json), 1 a process
+failed, 2 bad command line, configuration or scenario.
 """
 
 from __future__ import annotations

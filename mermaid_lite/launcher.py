@@ -61,13 +61,10 @@ class Supervisor:
     def failed(self) -> list[Child]:
         return [c for c in self.children if c.popen.poll() not in (None, 0)]
 
-    def wait(self, children: list[Child], timeout: float | None = None) -> bool:
+    def wait(self, children: list[Child]) -> bool:
         """Wait until `children` have exited, a child failed, or a stop was requested."""
-        deadline = None if timeout is None else time.monotonic() + timeout
         while any(c.popen.poll() is None for c in children):
             if self.stopping or self.failed():
-                return False
-            if deadline is not None and time.monotonic() > deadline:
                 return False
             time.sleep(0.05)  # polling child exit codes
         return not self.failed()
