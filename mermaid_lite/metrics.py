@@ -287,7 +287,6 @@ class RunMetrics:
         return [{"t": b_t, "from": a, "to": b}
                 for (_, a), (b_t, b) in zip(self.primitives, self.primitives[1:]) if a != b]
 
-
     def _avoid(self) -> dict[str, Any]:
         """Arrival within the band of the goal position, and the path it took."""
         entry = self.info.robots[0]
