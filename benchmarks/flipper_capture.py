@@ -17,7 +17,8 @@ off.
 World only (MuJoCo, truth): no processes and no pass/fail.
 
     .venv/bin/python benchmarks/flipper_capture.py [--rolling-resistance 0.0036] \
-        [--flipper-gap 0.22] [--flipper-friction 0.5] [--flipper-tip-length 0.006] [--flipper-tip-friction 0.2]
+        [--flipper-gap 0.22] [--flipper-friction 0.5] [--flipper-tip-length 0.006] \
+        [--flipper-tip-friction 0.2]
 """
 
 from __future__ import annotations
