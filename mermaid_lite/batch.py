@@ -393,9 +393,12 @@ BATCHES = {
 }
 
 
-def run_case(scenario: Path, case: Case, out: Path) -> dict[str, Any]:
+def run_case(scenario: Path, case: Case, out: Path, extra: tuple[str, ...] = ()
+             ) -> dict[str, Any]:
+    """Run one case (then the `extra` overrides) through real processes; its metrics."""
     args = [sys.executable, "-m", "mermaid_lite.cli", "scenario", "run", str(scenario),
-            "--out", str(out), "--clock", "lockstep", *[f"--set={o}" for o in case.overrides]]
+            "--out", str(out), "--clock", "lockstep",
+            *[f"--set={o}" for o in (*case.overrides, *extra)]]
     done = subprocess.run(args, capture_output=True, text=True)
     if done.returncode != 0:
         return {"success": False, "error": done.stderr.strip().splitlines()[-1:]}
@@ -403,8 +406,9 @@ def run_case(scenario: Path, case: Case, out: Path) -> dict[str, Any]:
 
 
 def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[str, ...] = (),
-              only: tuple[int, ...] = ()) -> str:
-    """Run the batch (`only`: just these case indices of the `runs` drawn) and summarise it."""
+              only: tuple[int, ...] = (), extra: tuple[str, ...] = ()) -> str:
+    """Run the batch (`only`: just these case indices of the `runs` drawn; `extra`: scenario
+    overrides for every run) and summarise it."""
     batch = BATCHES[kind]
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -415,7 +419,8 @@ def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[st
             cases = batch.cases(runs, seed, variant)
             for i in picked:
                 case = cases[i]
-                m = run_case(SCENARIOS / batch.scenario, case, out_dir / variant / f"{i:04d}")
+                m = run_case(SCENARIOS / batch.scenario, case, out_dir / variant / f"{i:04d}",
+                             extra)
                 rows.append({"variant": variant, "run": i, **case.facts,
                              "success": bool(m.get("success")), **batch.row(m, case)})
                 progress.update()
@@ -424,7 +429,8 @@ def run_batch(kind: str, runs: int, out_dir: Path, seed: int, variants: tuple[st
         writer.writeheader()
         writer.writerows(rows)
     drawn = f"{runs} runs" if not only else f"runs {', '.join(map(str, picked))} of {runs}"
-    text = "\n".join([f"## Batch: {kind}, {drawn} per variant (seed {seed})", "",
+    changed = f", with {' '.join(extra)}" if extra else ""
+    text = "\n".join([f"## Batch: {kind}, {drawn} per variant (seed {seed}{changed})", "",
                       *batch.summary(rows)]) + "\n"
     (out_dir / "summary.md").write_text(text)
     plot(rows, batch.ratio_label, out_dir / "batch.png")

@@ -179,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--case", action="append", type=int, default=[], metavar="I",
                        help="only run I of the --runs drawn (repeatable), e.g. to look again at "
                             "the failures listed in results.csv: same seed, same cases")
+    batch.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="extra",
+                       help="change a scenario field of every run (repeatable), as for "
+                            "`scenario run`, e.g. tune.robot.ball_handler_speed_m_s=1.0")
 
     record = commands.add_parser(
         "record", help="record a run to rerun and metrics",
@@ -252,7 +255,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         from mermaid_lite.batch import run_batch
 
         print(run_batch(args.kind, args.runs, args.out, args.seed, tuple(args.variant),
-                        tuple(args.case)))
+                        tuple(args.case), tuple(args.extra)))
         return 0
     if args.command == "experiment":
         from mermaid_lite.experiments import run_experiment

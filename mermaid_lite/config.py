@@ -62,6 +62,13 @@ class RobotConfig(_Config, kw_only=True):
     # held ball lies against keep their grip.
     flipper_tip_length_m: NonNegative = 0.0
     flipper_tip_friction: Positive = 0.2
+    # An active ball handler (not the thesis' robot; MSL robots have one): each flipper's tip is
+    # a vertical roller of the flipper's thickness whose inner surface runs towards the robot at
+    # this speed (m/s; 0: passive flippers), so the friction that wedges a ball between passive
+    # tips pulls it in. Always on, each roller's motor within ball_handler_torque_nm.
+    ball_handler_speed_m_s: NonNegative = 0.0
+    ball_handler_torque_nm: Positive = 0.05
+    ball_handler_friction: Positive = 1.0
     ball_radius_m: Positive = 0.11  # the ball the robot is built for (R_f uses it)
 
     def __post_init__(self) -> None:
@@ -71,6 +78,9 @@ class RobotConfig(_Config, kw_only=True):
             raise ValueError("flipper_gap_m is narrower than the ball's diameter")
         if self.flipper_tip_length_m >= self.flipper_length_m:
             raise ValueError("flipper_tip_length_m must be shorter than flipper_length_m")
+        if self.ball_handler_speed_m_s > 0.0 and self.flipper_tip_length_m > 0.0:
+            raise ValueError("ball_handler_speed_m_s: the handler's rollers are the flippers' "
+                             "tips; set flipper_tip_length_m to 0")
 
     @property
     def n_wheels(self) -> int:

@@ -472,6 +472,17 @@ class BallState:
             object.__setattr__(self, name, _vec(getattr(self, name)))
 
 
+# A robot with an active ball handler (`RobotConfig.ball_handler_speed_m_s`, not the thesis'
+# robot) takes a ball at its tips up to 4 cm off the axis and at up to 2 m/s relative to it
+# (benchmarks/flipper_capture.py): the closing law meets the ball faster, closes harder, aligns
+# it within 4 cm and takes over from a robot turning faster.
+HANDLER_CONTACT_SPEED_M_S = 0.8
+HANDLER_BRAKING_M_S2 = 1.5  # K: within what the wheels guarantee beside α's share (1.65)
+HANDLER_CLOSING: dict[str, float] = {
+    "closing_decel_m_s2": 2.5, "push_stop_s": 10.0, "align_lateral_tol_m": 0.04,
+    "align_soft_tol_m": 0.04, "closing_turn_rate_rad_s": 2.0}
+
+
 @dataclass(frozen=True)
 class InterceptionParams:
     """Parameters of section 4.2; lengths in m, speeds m/s, accelerations m/s², λ in rad/s.
@@ -502,6 +513,8 @@ class InterceptionParams:
     planning: mode "planned" (`primitives.intercept_planning.PlanningParams`).
     goals: the field's goals (mode "planned": a robot inside one, the ball not, leaves it
       through the mouth before it plans to the ball; from the inside every plan crosses a net).
+    ball_handler: the robot has an active ball handler (`RobotConfig.ball_handler_speed_m_s`):
+      it holds the ball on the face, so the hold brakes at K from the start, pushing or not.
     """
 
     holding_distance_m: float = 0.30
@@ -531,6 +544,7 @@ class InterceptionParams:
         default_factory=lambda: TorqueOrientationParams(feed_forward=True))
     planning: PlanningParams = field(default_factory=PlanningParams)
     goals: tuple[Goal, ...] = ()
+    ball_handler: bool = False
 
     def __post_init__(self) -> None:
         positive = ("holding_distance_m", "navigation_constant", "lambda_desired_rad_s",
@@ -566,13 +580,18 @@ class InterceptionParams:
                     ) -> InterceptionParams:
         """R_f, the flippers' reach and the radius from the robot, d_i = R_f + 0.05 m, the ball
         model from the ball and the field's walls and goal nets, and the goals (none without
-        `field`); keywords override."""
+        `field`); for a robot with a ball handler, the closing of HANDLER_CLOSING; keywords
+        override."""
         r_f = robot.ball_holding_distance_m
         values: dict[str, object] = {"holding_distance_m": r_f, "d_i_m": r_f + 0.05,
                                      "flipper_reach_m": r_f + robot.flipper_length_m,
                                      "robot_radius_m": robot.body_radius_m,
                                      "ball": BallModel.from_config(ball_config, field),
                                      "goals": () if field is None else field_goals(field)}
+        if robot.ball_handler_speed_m_s > 0.0:
+            values.update(ball_handler=True, contact_speed_m_s=HANDLER_CONTACT_SPEED_M_S,
+                          braking_decel_m_s2=HANDLER_BRAKING_M_S2,
+                          planning=PlanningParams(**HANDLER_CLOSING))
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 
@@ -1503,9 +1522,9 @@ class Interceptor:
                 return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))
             c = prm.ball.deceleration_m_s2
             K = prm.braking_decel
-            if self._t - T - self._hold_since < pl.hold_gentle_s:
+            if self._t - T - self._hold_since < pl.hold_gentle_s and not prm.ball_handler:
                 K = min(K, c + pl.hold_extra_decel_m_s2)
-            if robot.v @ r < 0.0:  # moving towards the ball: pushing it
+            if robot.v @ r < 0.0 and not prm.ball_handler:  # pushing it: it could roll off
                 K = min(K, _PUSHING_SHARE * c)
             a = braking_acceleration(robot, alpha, K, lim, T)
             return self._out(a, alpha, robot, InterceptionDiagnostics(**diag))

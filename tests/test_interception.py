@@ -1146,6 +1146,26 @@ def test_planned_hold_seats_a_rolling_ball_short_of_the_face() -> None:
         assert bool(cmd.a[0] > ball.a[0] + 0.5) is seats, gap  # m/s² relative, towards it
 
 
+def test_the_hold_brakes_hard_pushing_the_ball_only_with_a_ball_handler() -> None:
+    """Robot and ball rolling together, the ball on the face: passive flippers let it roll off
+    under more than C_rr g of braking, so the hold pushes it at 0.8 C_rr g; the handler's
+    rollers keep it, so a robot with one brakes at K from the start."""
+    handled = InterceptionParams.from_config(RobotConfig(ball_handler_speed_m_s=1.0),
+                                             BallConfig())
+    assert handled.ball_handler and not PARAMS_PRODUCT.ball_handler
+    for params in (PARAMS_PRODUCT, handled):
+        ic = Interceptor(params, LIM, mode="planned")
+        ic._mode = InterceptionMode.BRAKING
+        robot = RobotState(p=[0.0, 0.0], theta=0.0, v=[0.5, 0.0], omega=0.0)
+        ball = BallState(p=[R_F + 0.005, 0.0], v=[0.5, 0.0],
+                         a=ball_acceleration([0.5, 0.0], params.ball))
+        decel = -float(ic.step(robot, ball, T).a[0])
+        if params.ball_handler:
+            assert decel == pytest.approx(params.braking_decel, rel=0.05)
+        else:
+            assert decel <= params.ball.deceleration_m_s2
+
+
 def test_planned_hold_stops_seating_a_ball_that_goes_with_the_robot() -> None:
     """The seat's state held for several ticks: the ball 5 cm short of the face keeps the
     robot's speed however it is pushed (wedged between the flippers, or on the face with the

@@ -27,6 +27,15 @@ def test_intercept_table4_gets_the_ball_faster_than_the_thesis(tmp_path):
     assert m["collisions"] == 0
 
 
+def test_intercept_table4_with_a_ball_handler_stops_with_the_ball_sooner(tmp_path):
+    """An active ball handler (not the thesis' robot): its rollers take the ball in at a faster
+    contact and hold it while the robot brakes at K. The passive robot gains possession at
+    3.49 s and stops with the ball at 5.67 s."""
+    m = _run(tmp_path, "intercept_table4.toml", "tune.robot.ball_handler_speed_m_s=1.0")
+    assert m["success"] and m["time_s"] < 3.3 and m["stopped_s"] < 4.5, m
+    assert m["collisions"] == 0
+
+
 def test_intercept_optimal_gets_a_ball_that_bounces_and_stops_with_it(tmp_path):
     """Mode optimal in the navigation process, Table 4 with the obstacle: it gains possession
     and stops with the ball, through one closing and one hold."""

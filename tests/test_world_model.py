@@ -87,7 +87,7 @@ def test_wheel_contacts_are_floor_pairs_with_low_friction_along_the_axle() -> No
 
 
 def test_robot_mass_is_total_and_centre_of_mass_is_low_and_central() -> None:
-    for config in (ROBOT, FOUR_WHEELS):
+    for config in (ROBOT, FOUR_WHEELS, RobotConfig(ball_handler_speed_m_s=1.0)):
         m, d = one_robot(config=config)
         body = m.body(model.chassis_body("blue", 1)).id
         assert m.body_subtreemass[body] == pytest.approx(config.mass_kg)
@@ -254,3 +254,27 @@ def test_robots_start_at_their_pose() -> None:
         x, y, theta = r.start.pose
         assert d.xpos[body] == pytest.approx([x, y, 0.0])
         assert math.atan2(d.xmat[body][3], d.xmat[body][0]) == pytest.approx(theta)
+
+
+def test_a_ball_handler_has_sprung_driven_rollers_at_the_tips() -> None:
+    handled = RobotConfig(ball_handler_speed_m_s=1.0)
+    m, d = one_robot(config=handled)
+    z = handled.ball_radius_m
+    tip = handled.chassis_apothem_m + handled.flipper_length_m
+    r = handled.flipper_thickness_m / 2.0
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        # At the roller's axis it reaches HANDLER_PROTRUSION_M into the gap; behind it, the face.
+        dist, name = ray(m, d, [tip - r, 0.0, z], [0.0, sign, 0.0])
+        assert dist == pytest.approx(handled.flipper_gap_m / 2.0 - model.HANDLER_PROTRUSION_M)
+        assert name.endswith(f"handler_{side}_roller")
+        assert m.geom(name).friction[0] == pytest.approx(handled.ball_handler_friction)
+        dist, name = ray(m, d, [tip - 3.0 * r, 0.0, z], [0.0, sign, 0.0])
+        assert dist == pytest.approx(handled.flipper_gap_m / 2.0) and name.endswith(side)
+        slide = m.joint(model.handler_slide("blue", 1, side))
+        assert slide.type[0] == mujoco.mjtJoint.mjJNT_SLIDE and slide.range[1] > 0.0
+        spin = m.joint(model.handler_joint("blue", 1, side))
+        assert spin.type[0] == mujoco.mjtJoint.mjJNT_HINGE
+        motor = m.actuator(model.handler_actuator("blue", 1, side))
+        assert motor.forcerange[1] == pytest.approx(handled.ball_handler_torque_nm)
+    with pytest.raises(ValueError, match="ball_handler_speed_m_s"):
+        RobotConfig(ball_handler_speed_m_s=1.0, flipper_tip_length_m=0.006)

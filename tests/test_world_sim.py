@@ -378,6 +378,37 @@ def test_a_ball_pushed_in_off_the_axis_slides_in_only_past_smooth_tips(
     assert (closest <= ROBOT.ball_holding_distance_m + 0.02) == slides_in
 
 
+
+@pytest.mark.parametrize("handler_m_s", [0.0, 1.0])
+def test_a_ball_handler_pulls_in_a_ball_met_off_the_axis_and_holds_it_through_braking(
+        handler_m_s: float) -> None:
+    """Driven at 1 m/s into a ball at rest 4 cm off its axis: the passive flippers wedge it
+    between their tips and, as the robot brakes at the wheels' limit, it rolls off; the
+    handler's rollers bring it onto the face and keep it there while the robot stops."""
+    config = RobotConfig(ball_handler_speed_m_s=handler_m_s)
+    world = make_world([robot((0.0, 0.0, 0.0), velocity=(1.0, 0.0, 0.0), config=config)],
+                       ball=BallStart(position=(0.8, 0.04)),
+                       ball_config=BallConfig(rolling_resistance=0.0036))
+    held = ROBOT.ball_holding_distance_m + 0.03  # possession's margin
+
+    def ball_x() -> float:
+        r, b = world.truth().robots[0], world.truth().ball
+        return b.position[0] - r.pose[0]
+
+    run_until(world, lambda: world.truth().robots[0].ball_contact, 100)
+    closest = math.inf
+    for _ in range(50):  # 1 s on at 1 m/s
+        world.advance()
+        closest = min(closest, ball_x())
+    brake = ramp_towards(world, np.zeros(3))
+    run_until(world, lambda: abs(world.truth().robots[0].velocity[0]) < 0.01, 100, brake)
+    for _ in range(25):
+        brake()
+        world.advance()
+    stays = ball_x() <= held and math.hypot(*world.truth().ball.velocity) < 0.05
+    assert (closest <= held) == stays == (handler_m_s > 0.0), (closest, ball_x())
+
+
 # ---------------------------------------------------------------------------------------------
 # Collisions
 

@@ -101,7 +101,20 @@ BALLAST_SIZE_M = 0.04  # edge of the ballast cube
 FLIPPER_ROOT_OVERLAP_M = 0.03  # flippers start this far inside the front face
 FLIPPER_BOTTOM_M = 0.03  # height of the flippers' lower edge above the floor
 FLIPPER_TOP_M = 0.18
-FLIPPER_MASS_KG = 0.2  # each
+FLIPPER_MASS_KG = 0.2  # each, with its ball handler's roller if any
+HANDLER_ROLLER_MASS_KG = 0.03
+# Each roller rides on a sprung slide across the gap: at rest it reaches this far into it, so
+# a ball between the tips is gripped by both, and a ball pushes it out against the spring
+# (preloaded to HANDLER_PRELOAD_N, stiffer by HANDLER_SPRING_N_PER_M).
+HANDLER_PROTRUSION_M = 0.005
+HANDLER_TRAVEL_M = 0.015
+HANDLER_SPRING_N_PER_M = 200.0
+HANDLER_PRELOAD_N = 2.0
+HANDLER_SLIDE_DAMPING_N_S_PER_M = 5.0
+HANDLER_ROLLER_ARMATURE_KG_M2 = 1e-5  # the roller's gear motor's rotor, seen at the roller
+# Velocity servo gain of a roller, N m per rad/s: the default torque limit at 10 rad/s (0.1 m/s
+# at the surface) of error.
+HANDLER_SERVO_GAIN = 0.005
 KICKER_THICKNESS_M = 0.02
 KICKER_WIDTH_M = 0.16
 KICKER_HEIGHT_M = 0.08  # centred on the ball's centre height
@@ -169,6 +182,18 @@ def wheel_joint(team: str, robot_id: int, i: int) -> str:
 
 def wheel_actuator(team: str, robot_id: int, i: int) -> str:
     return robot_prefix(team, robot_id) + f"motor{i}"
+
+
+def handler_joint(team: str, robot_id: int, side: str) -> str:
+    return robot_prefix(team, robot_id) + f"handler_{side}"
+
+
+def handler_slide(team: str, robot_id: int, side: str) -> str:
+    return robot_prefix(team, robot_id) + f"handler_slide_{side}"
+
+
+def handler_actuator(team: str, robot_id: int, side: str) -> str:
+    return robot_prefix(team, robot_id) + f"handler_motor_{side}"
 
 
 def wheel_geom(team: str, robot_id: int, i: int) -> str:
@@ -258,9 +283,12 @@ def _circle(radius_m: float, n: int) -> list[Point]:
 
 
 def flipper_box(config: RobotConfig, sign: float) -> tuple[Point3, Point3]:
-    """(centre, half sizes) of the flipper on the left (sign +1) or right (-1), robot frame."""
+    """(centre, half sizes) of the flipper on the left (sign +1) or right (-1), robot frame; with
+    a ball handler, up to its roller's axis."""
     x_start = config.chassis_apothem_m - FLIPPER_ROOT_OVERLAP_M
     x_end = config.chassis_apothem_m + config.flipper_length_m
+    if config.ball_handler_speed_m_s > 0.0:
+        x_end -= config.flipper_thickness_m / 2.0
     centre = (
         (x_start + x_end) / 2.0,
         sign * (config.flipper_gap_m / 2.0 + config.flipper_thickness_m / 2.0),
@@ -269,6 +297,16 @@ def flipper_box(config: RobotConfig, sign: float) -> tuple[Point3, Point3]:
     half = ((x_end - x_start) / 2.0, config.flipper_thickness_m / 2.0,
             (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0)
     return centre, half
+
+
+def handler_roller(config: RobotConfig, sign: float) -> Point3:
+    """Axis (centre) of the ball handler's roller at the tip of the flipper on the left (sign +1)
+    or right (-1), robot frame, at rest: the flipper's thickness across, its front flush with
+    the flipper's end and its inner side HANDLER_PROTRUSION_M into the gap."""
+    r = config.flipper_thickness_m / 2.0
+    return (config.chassis_apothem_m + config.flipper_length_m - r,
+            sign * (config.flipper_gap_m / 2.0 + r - HANDLER_PROTRUSION_M),
+            (FLIPPER_BOTTOM_M + FLIPPER_TOP_M) / 2.0)
 
 
 def kicker_centre(config: RobotConfig) -> Point3:
@@ -283,7 +321,11 @@ def wheel_centre(config: RobotConfig, gamma: float) -> Point3:
 
 def off_axis_parts(config: RobotConfig) -> list[tuple[float, Point]]:
     """Mass (kg) and (x, y) of the parts around the chassis: flippers, kicker, wheels."""
-    flippers = [(FLIPPER_MASS_KG, flipper_box(config, sign)[0][:2]) for sign in (1.0, -1.0)]
+    roller = HANDLER_ROLLER_MASS_KG if config.ball_handler_speed_m_s > 0.0 else 0.0
+    flippers = [(FLIPPER_MASS_KG - roller, flipper_box(config, sign)[0][:2])
+                for sign in (1.0, -1.0)]
+    if roller > 0.0:
+        flippers += [(roller, handler_roller(config, sign)[:2]) for sign in (1.0, -1.0)]
     wheels = [(config.wheel_mass_kg, wheel_centre(config, g)[:2]) for g in config.wheel_angles_rad]
     return flippers + [(KICKER_MASS_KG, kicker_centre(config)[:2])] + wheels
 
@@ -461,7 +503,7 @@ def _add_robot(
                          pos=_vec(x, y, 0.0), quat=_vec(*yaw_quaternion(theta)))
     ET.SubElement(body, "freejoint", name=free_joint(robot.team, robot.id))
     _add_chassis(body, asset, prefix, cfg)
-    _add_flippers(body, prefix, cfg)
+    _add_flippers(body, actuator, robot)
     _add_kicker(body, actuator, robot)
     for i, gamma in enumerate(cfg.wheel_angles_rad):
         _add_wheel(body, contact, actuator, robot, i, gamma)
@@ -494,10 +536,14 @@ def _add_chassis(body: ET.Element, asset: ET.Element, prefix: str, cfg: RobotCon
                   pos=_vec(*ballast_position(cfg), CHASSIS_CLEARANCE_M + base_half_height))
 
 
-def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
-    """Two passive flippers; their inner faces are flipper_gap_m apart. Each is one box, or a
-    face and a smooth tip (flipper_tip_length_m) of its own friction, the mass shared by length."""
+def _add_flippers(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> None:
+    """Two flippers; their inner faces are flipper_gap_m apart. Each is one box, or a face and
+    a smooth tip (flipper_tip_length_m) of its own friction, the mass shared by length, or a
+    face and a ball handler's roller."""
+    cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
     tip = cfg.flipper_tip_length_m
+    handler = cfg.ball_handler_speed_m_s > 0.0
+    box_mass = FLIPPER_MASS_KG - (HANDLER_ROLLER_MASS_KG if handler else 0.0)
     for side, sign in (("left", 1.0), ("right", -1.0)):
         (x, y, z), (hx, hy, hz) = flipper_box(cfg, sign)
         parts = [(f"flipper_{side}", x - tip / 2.0, hx - tip / 2.0, cfg.flipper_friction)]
@@ -506,8 +552,40 @@ def _add_flippers(body: ET.Element, prefix: str, cfg: RobotConfig) -> None:
                           cfg.flipper_tip_friction))
         for name, part_x, part_hx, friction in parts:
             _robot_geom(body, prefix + name, PART_RGBA, friction, type="box",
-                        mass=_num(FLIPPER_MASS_KG * part_hx / hx), pos=_vec(part_x, y, z),
+                        mass=_num(box_mass * part_hx / hx), pos=_vec(part_x, y, z),
                         size=_vec(part_hx, hy, hz))
+        if handler:
+            _add_handler_roller(body, actuator, robot, side, sign)
+
+
+def _add_handler_roller(body: ET.Element, actuator: ET.Element, robot: RobotEntry, side: str,
+                        sign: float) -> None:
+    """A vertical roller on a sprung slide across the gap and a hinge, its velocity servo
+    turning it so that its inner surface runs towards the robot (-x) at ball_handler_speed_m_s."""
+    cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
+    r = cfg.flipper_thickness_m / 2.0
+    roller = ET.SubElement(body, "body", name=prefix + f"handler_{side}",
+                           pos=_vec(*handler_roller(cfg, sign)))
+    ET.SubElement(roller, "joint", name=handler_slide(robot.team, robot.id, side), type="slide",
+                  axis=_vec(0.0, sign, 0.0), range=_vec(0.0, HANDLER_TRAVEL_M),
+                  stiffness=_num(HANDLER_SPRING_N_PER_M),
+                  springref=_num(-HANDLER_PRELOAD_N / HANDLER_SPRING_N_PER_M),
+                  damping=_num(HANDLER_SLIDE_DAMPING_N_S_PER_M))
+    joint = handler_joint(robot.team, robot.id, side)
+    ET.SubElement(roller, "joint", name=joint, type="hinge", axis=_vec(0.0, 0.0, 1.0),
+                  armature=_num(HANDLER_ROLLER_ARMATURE_KG_M2))
+    _robot_geom(roller, prefix + f"handler_{side}_roller", PART_RGBA, cfg.ball_handler_friction,
+                type="cylinder", mass=_num(HANDLER_ROLLER_MASS_KG),
+                size=_vec(r, (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0))
+    torque = cfg.ball_handler_torque_nm
+    ET.SubElement(actuator, "velocity", name=handler_actuator(robot.team, robot.id, side),
+                  joint=joint, kv=_num(HANDLER_SERVO_GAIN), forcerange=_vec(-torque, torque))
+
+
+def handler_speed_rad_s(config: RobotConfig, side: str) -> float:
+    """The roller's set-point: its inner surface (towards the ball) runs to -x."""
+    omega = config.ball_handler_speed_m_s / (config.flipper_thickness_m / 2.0)
+    return -omega if side == "left" else omega
 
 
 def _add_kicker(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> None:

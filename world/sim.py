@@ -193,6 +193,13 @@ class World:
             self.set_wheel_setpoints(robot.entry.team, robot.entry.id, speeds)
         self._previous_setpoints = self._setpoints.copy()
         d.ctrl[self._wheel_actuators] = self._setpoints
+        for robot in self._robots:  # ball handlers: always on, at speed from the start
+            team, rid, cfg = robot.entry.team, robot.entry.id, robot.entry.config
+            if cfg.ball_handler_speed_m_s > 0.0:
+                for side in ("left", "right"):
+                    omega = model.handler_speed_rad_s(cfg, side)
+                    d.ctrl[self.model.actuator(model.handler_actuator(team, rid, side)).id] = omega
+                    d.qvel[self.model.joint(model.handler_joint(team, rid, side)).dofadr[0]] = omega
         if ball_start is not None:
             d.qvel[self._ball_dof:self._ball_dof + 3] = (*ball_start.velocity, 0.0)
             d.qvel[self._ball_dof + 3:self._ball_dof + 6] = rolling_angular_velocity(
