@@ -78,9 +78,13 @@ class RobotConfig(_Config, kw_only=True):
             raise ValueError("flipper_gap_m is narrower than the ball's diameter")
         if self.flipper_tip_length_m >= self.flipper_length_m:
             raise ValueError("flipper_tip_length_m must be shorter than flipper_length_m")
-        if self.ball_handler_speed_m_s > 0.0 and self.flipper_tip_length_m > 0.0:
+        if self.has_ball_handler and self.flipper_tip_length_m > 0.0:
             raise ValueError("ball_handler_speed_m_s: the handler's rollers are the flippers' "
                              "tips; set flipper_tip_length_m to 0")
+
+    @property
+    def has_ball_handler(self) -> bool:
+        return self.ball_handler_speed_m_s > 0.0
 
     @property
     def n_wheels(self) -> int:

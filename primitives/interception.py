@@ -588,7 +588,7 @@ class InterceptionParams:
                                      "robot_radius_m": robot.body_radius_m,
                                      "ball": BallModel.from_config(ball_config, field),
                                      "goals": () if field is None else field_goals(field)}
-        if robot.ball_handler_speed_m_s > 0.0:
+        if robot.has_ball_handler:
             values.update(ball_handler=True, contact_speed_m_s=HANDLER_CONTACT_SPEED_M_S,
                           braking_decel_m_s2=HANDLER_BRAKING_M_S2,
                           planning=PlanningParams(**HANDLER_CLOSING))

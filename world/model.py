@@ -287,7 +287,7 @@ def flipper_box(config: RobotConfig, sign: float) -> tuple[Point3, Point3]:
     a ball handler, up to its roller's axis."""
     x_start = config.chassis_apothem_m - FLIPPER_ROOT_OVERLAP_M
     x_end = config.chassis_apothem_m + config.flipper_length_m
-    if config.ball_handler_speed_m_s > 0.0:
+    if config.has_ball_handler:
         x_end -= config.flipper_thickness_m / 2.0
     centre = (
         (x_start + x_end) / 2.0,
@@ -319,12 +319,17 @@ def wheel_centre(config: RobotConfig, gamma: float) -> Point3:
     return (L * math.cos(gamma), L * math.sin(gamma), config.wheel_radius_m)
 
 
+def flipper_masses(config: RobotConfig) -> tuple[float, float]:
+    """(box or boxes, ball handler's roller) of each flipper's mass (kg)."""
+    roller = HANDLER_ROLLER_MASS_KG if config.has_ball_handler else 0.0
+    return FLIPPER_MASS_KG - roller, roller
+
+
 def off_axis_parts(config: RobotConfig) -> list[tuple[float, Point]]:
     """Mass (kg) and (x, y) of the parts around the chassis: flippers, kicker, wheels."""
-    roller = HANDLER_ROLLER_MASS_KG if config.ball_handler_speed_m_s > 0.0 else 0.0
-    flippers = [(FLIPPER_MASS_KG - roller, flipper_box(config, sign)[0][:2])
-                for sign in (1.0, -1.0)]
-    if roller > 0.0:
+    box, roller = flipper_masses(config)
+    flippers = [(box, flipper_box(config, sign)[0][:2]) for sign in (1.0, -1.0)]
+    if config.has_ball_handler:
         flippers += [(roller, handler_roller(config, sign)[:2]) for sign in (1.0, -1.0)]
     wheels = [(config.wheel_mass_kg, wheel_centre(config, g)[:2]) for g in config.wheel_angles_rad]
     return flippers + [(KICKER_MASS_KG, kicker_centre(config)[:2])] + wheels
@@ -542,8 +547,7 @@ def _add_flippers(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> 
     face and a ball handler's roller."""
     cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
     tip = cfg.flipper_tip_length_m
-    handler = cfg.ball_handler_speed_m_s > 0.0
-    box_mass = FLIPPER_MASS_KG - (HANDLER_ROLLER_MASS_KG if handler else 0.0)
+    box_mass, roller_mass = flipper_masses(cfg)
     for side, sign in (("left", 1.0), ("right", -1.0)):
         (x, y, z), (hx, hy, hz) = flipper_box(cfg, sign)
         parts = [(f"flipper_{side}", x - tip / 2.0, hx - tip / 2.0, cfg.flipper_friction)]
@@ -554,12 +558,12 @@ def _add_flippers(body: ET.Element, actuator: ET.Element, robot: RobotEntry) -> 
             _robot_geom(body, prefix + name, PART_RGBA, friction, type="box",
                         mass=_num(box_mass * part_hx / hx), pos=_vec(part_x, y, z),
                         size=_vec(part_hx, hy, hz))
-        if handler:
-            _add_handler_roller(body, actuator, robot, side, sign)
+        if cfg.has_ball_handler:
+            _add_handler_roller(body, actuator, robot, side, sign, roller_mass)
 
 
 def _add_handler_roller(body: ET.Element, actuator: ET.Element, robot: RobotEntry, side: str,
-                        sign: float) -> None:
+                        sign: float, mass_kg: float) -> None:
     """A vertical roller on a sprung slide across the gap and a hinge, its velocity servo
     turning it so that its inner surface runs towards the robot (-x) at ball_handler_speed_m_s."""
     cfg, prefix = robot.config, robot_prefix(robot.team, robot.id)
@@ -575,7 +579,7 @@ def _add_handler_roller(body: ET.Element, actuator: ET.Element, robot: RobotEntr
     ET.SubElement(roller, "joint", name=joint, type="hinge", axis=_vec(0.0, 0.0, 1.0),
                   armature=_num(HANDLER_ROLLER_ARMATURE_KG_M2))
     _robot_geom(roller, prefix + f"handler_{side}_roller", PART_RGBA, cfg.ball_handler_friction,
-                type="cylinder", mass=_num(HANDLER_ROLLER_MASS_KG),
+                type="cylinder", mass=_num(mass_kg),
                 size=_vec(r, (FLIPPER_TOP_M - FLIPPER_BOTTOM_M) / 2.0))
     torque = cfg.ball_handler_torque_nm
     ET.SubElement(actuator, "velocity", name=handler_actuator(robot.team, robot.id, side),

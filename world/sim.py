@@ -195,7 +195,7 @@ class World:
         d.ctrl[self._wheel_actuators] = self._setpoints
         for robot in self._robots:  # ball handlers: always on, at speed from the start
             team, rid, cfg = robot.entry.team, robot.entry.id, robot.entry.config
-            if cfg.ball_handler_speed_m_s > 0.0:
+            if cfg.has_ball_handler:
                 for side in ("left", "right"):
                     omega = model.handler_speed_rad_s(cfg, side)
                     d.ctrl[self.model.actuator(model.handler_actuator(team, rid, side)).id] = omega
