@@ -44,6 +44,18 @@ from primitives.limits import WheelLimits
 # the floor under the ball's distance in front, lowers beyond the tips' reach (m per m).
 _FUNNEL_SLOPE = 5.0
 _FAR_M = 1e3  # where an unused keep-out slot lies (m), and the walls when there are none
+# What missing the meeting's tolerances costs a receding solve, in s per unit missed: position
+# (m), velocity (m/s), yaw rate (rad/s), side (m/s: the ball's speed towards the face short of
+# what the side window asks) and clearance (m). Each is well above what loosening that
+# tolerance saves (of the order of 1 s per unit), so the penalty is exact: where the meeting
+# can be kept, the solution is the hard problem's.
+_MISS_COST_S = (20.0, 5.0, 1.0, 5.0, 20.0)
+_SOFT_MAX = 1e3  # how far a soft solve may miss (a bound for the solver: in effect none)
+# With a ball handler a rolling ball may be met from up to 90° off the side it rolls towards:
+# the rollers hold it on the face while the robot brakes across its roll (passive flippers
+# wedge it, and it rolls off). On every fifth case of the batch the plan's meeting then comes
+# at 1.06 times the bound at the median, against 1.27 within 45°.
+HANDLER_SIDE_MAX_RAD = math.pi / 2
 
 
 @dataclass(frozen=True)
@@ -51,7 +63,8 @@ class Optimum:
     """The minimum time found (s; inf if no start converged) and its trajectory at the N + 1
     nodes: times (s), positions (m), headings (rad), velocities (m/s) and yaw rates (rad/s),
     world frame; `commands`, over each of the N intervals as it begins: a_R (m/s², the turning
-    robot frame, as the driver takes it) and α (rad/s²)."""
+    robot frame, as the driver takes it) and α (rad/s²); `miss`, by how much the meeting
+    misses its tolerances (a receding solve's, in _MISS_COST_S' units; else zeros)."""
 
     t_s: float
     times: np.ndarray
@@ -61,6 +74,7 @@ class Optimum:
     yaw_rates: np.ndarray
     commands: np.ndarray
     iterations: int = 0  # the solver's iterations, over every start it took
+    miss: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(len(_MISS_COST_S)))
 
 
 def _ball(p0: ca.MX, v0: ca.MX, c: float, t: ca.MX) -> tuple[ca.MX, ca.MX]:
@@ -104,7 +118,10 @@ class InterceptionOCP:
     within the walls and out of that many discs of the `KeepOut` given to `solve` (the ones
     nearest the robot's way to the ball; nets are not in it). `receding` tunes IPOPT for warm
     re-solves from a nearby solution (a small barrier parameter and bound push at the start, a
-    looser tolerance): 5-10 iterations each.
+    looser tolerance): 5-10 iterations each. Its `solve` may also make the meeting's
+    tolerances and the clearance soft, at the exact costs of _MISS_COST_S: a robot that has
+    fallen behind its last plan (the chassis lags a plan that rides the limits) then gets the
+    nearest meeting from where it is, not an infeasible problem.
     """
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
@@ -152,6 +169,10 @@ class InterceptionOCP:
         opti.subject_to(X[:, 0] == x0)
         opti.subject_to(opti.bounded(0.05, T, 60.0))
         decel = params.ball.deceleration_m_s2
+        miss = opti.variable(len(_MISS_COST_S)) if receding else ca.DM.zeros(len(_MISS_COST_S))
+        miss_max = opti.parameter()  # 0: the hard problem
+        if receding:
+            opti.subject_to(opti.bounded(0.0, miss, miss_max))
         for k in range(1, intervals + 1):  # the ball at the nodes: the funnel, the clearance
             if funnel_tol_m is None and clearance_m is None:
                 break
@@ -165,19 +186,21 @@ class InterceptionOCP:
                 opti.subject_to(q_y ** 2 <= (funnel_tol_m + out) ** 2)
                 opti.subject_to(q_x >= params.holding_distance_m - out)
             if clearance_m is not None:
-                opti.subject_to(ca.sumsqr(g) >= clearance_m**2)
+                opti.subject_to(ca.sumsqr(g) >= (clearance_m - miss[4])**2)
         pb, vb = _ball(p_b, v_b, decel, T)
         xT = X[:, intervals]
         head = ca.vertcat(ca.cos(xT[2]), ca.sin(xT[2]))
-        opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb) <= params.position_tol_m**2)
+        opti.subject_to(ca.sumsqr(xT[:2] + params.d_i_m * head - pb)
+                        <= (params.position_tol_m + miss[0])**2)
         opti.subject_to(ca.sumsqr(xT[3:5] - vb - closing_m_s * head)
-                        <= params.velocity_tol_m_s**2)
+                        <= (params.velocity_tol_m_s + miss[1])**2)
         side_on = opti.parameter()  # 1: the side limit holds, 0: any side will do
         if side_max_rad is not None:  # -head · v̂_b ≥ cos(side_max_rad)
             opti.subject_to(side_on * (ca.dot(head, vb) + math.cos(side_max_rad)
-                                       * ca.sqrt(ca.sumsqr(vb) + 1e-6)) <= 1e-3)
+                                       * ca.sqrt(ca.sumsqr(vb) + 1e-6)) <= 1e-3 + miss[3])
         if yaw_rate_tol_rad_s is not None:
-            opti.subject_to(opti.bounded(-yaw_rate_tol_rad_s, xT[5], yaw_rate_tol_rad_s))
+            opti.subject_to(opti.bounded(-yaw_rate_tol_rad_s - miss[2], xT[5],
+                                         yaw_rate_tol_rad_s + miss[2]))
         self._walls, self._discs = None, None
         if keep_out_discs is not None:  # the walls' box, then each disc, at the nodes
             self._walls = opti.parameter(2)
@@ -186,7 +209,7 @@ class InterceptionOCP:
                 opti.subject_to(opti.bounded(-self._walls, X[:2, k], self._walls))
                 for centre, radius in self._discs:
                     opti.subject_to(ca.sumsqr(X[:2, k] - centre) >= radius**2)
-        opti.minimize(T)
+        opti.minimize(T + ca.dot(ca.DM(_MISS_COST_S), miss) if receding else T)
         options = {"print_level": 0, "max_iter": 1000, "sb": "yes",
                    "warm_start_init_point": "yes"}
         if receding:
@@ -195,20 +218,24 @@ class InterceptionOCP:
                         "warm_start_slack_bound_push": 1e-6,
                         "tol": 1e-4, "acceptable_tol": 1e-3, "acceptable_iter": 2}
         opti.solver("ipopt", {"print_time": False}, options)
-        self._opti, self._X, self._U, self._T = opti, X, U, T
+        self._opti, self._X, self._U, self._T, self._miss = opti, X, U, T, miss
         self._x0, self._p_b, self._v_b, self._side_on = x0, p_b, v_b, side_on
+        self._miss_max = miss_max
         self._intervals, self._d_i = intervals, params.d_i_m
         self._last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
     def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
               v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0,
-              any_side: bool = False, keep_out: KeepOut | None = None) -> Optimum:
+              any_side: bool = False, keep_out: KeepOut | None = None,
+              elapsed_s: float = 0.0, soft: bool = False) -> Optimum:
         """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world) and
         turning at `omega` (rad/s) to meet the ball at p_b with v_b (m, m/s, world). Cold, from
         three starts (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s)
-        seeds them), the best kept; `warm`, from the last solution alone (a cold solve if there
-        is none); `any_side` lifts the side limit for this solve; `keep_out` is where the robot
-        must not go (with `keep_out_discs`), never asked to be farther out than it is now."""
+        seeds them), the best kept; `warm`, from the last solution alone, moved on by
+        `elapsed_s` (s, the time since it was found; a cold solve if there is none);
+        `any_side` lifts the side limit for this solve; `keep_out` is where the robot must not
+        go (with `keep_out_discs`), never asked to be farther out than it is now; `soft` (with
+        `receding`) lets the meeting be missed at its cost."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
         if warm and self._last is not None:  # θ unwrapped next to the last start's
             ref = float(self._last[0][2, 0])
@@ -217,6 +244,7 @@ class InterceptionOCP:
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
         opti.set_value(self._side_on, 0.0 if any_side else 1.0)
+        opti.set_value(self._miss_max, _SOFT_MAX if soft else 0.0)
         if self._walls is not None:
             self._set_keep_out(keep_out or KeepOut(), p_r, p_b)
         if warm and self._last is not None:
@@ -231,6 +259,7 @@ class InterceptionOCP:
             if side is None:
                 assert self._last is not None
                 xs, us, t_last, lam = self._last
+                xs, us, t_last = _moved_on(xs, us, t_last, elapsed_s)
                 opti.set_initial(X, xs)
                 opti.set_initial(U, us)
                 opti.set_initial(T, t_last)
@@ -260,12 +289,23 @@ class InterceptionOCP:
                 self._last = (xs, us, t_opt, np.asarray(sol.value(opti.lam_g)))
                 commands = np.asarray(self._commands(xs[:, :N], us)).T
                 best = Optimum(t_opt, np.linspace(0.0, t_opt, N + 1), xs[:2].T, xs[2],
-                               xs[3:5].T, xs[5], commands, iterations)
+                               xs[3:5].T, xs[5], commands, iterations,
+                               np.asarray(sol.value(self._miss), dtype=float).reshape(-1))
         if best is None:
             none = np.empty(0)
             return Optimum(math.inf, none, none.reshape(0, 2), none, none.reshape(0, 2), none,
                            none.reshape(0, 3), iterations)
         return dataclasses.replace(best, iterations=iterations)
+
+    @property
+    def warm_start(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:
+        """What the next warm solve starts from: the last solution found (states, forces,
+        time, multipliers); set it back to follow an earlier one."""
+        return self._last
+
+    @warm_start.setter
+    def warm_start(self, last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None) -> None:
+        self._last = last
 
     def _set_keep_out(self, keep_out: KeepOut, p_r: np.ndarray, p_b: np.ndarray) -> None:
         """The walls and the discs nearest the segment from the robot to the ball, each shrunk
@@ -283,6 +323,21 @@ class InterceptionOCP:
                 c, r = np.full(2, _FAR_M), 0.0
             self._opti.set_value(centre, c)
             self._opti.set_value(radius, r)
+
+
+def _moved_on(xs: np.ndarray, us: np.ndarray, t_s: float, elapsed_s: float
+              ) -> tuple[np.ndarray, np.ndarray, float]:
+    """A solution (states at the N + 1 nodes, forces over the N intervals, its time t_s) from
+    elapsed_s (s) on, on N intervals again: the warm start of the next tick's solve, which
+    begins where the robot is now (unchanged if elapsed_s is not within (0, t_s))."""
+    n = us.shape[1]
+    if not 0.0 < elapsed_s < t_s:
+        return xs, us, t_s
+    old = np.linspace(0.0, t_s, n + 1)
+    new = np.linspace(elapsed_s, t_s, n + 1)
+    states = np.vstack([np.interp(new, old, row) for row in xs])
+    held = np.minimum((new[:-1] * n / t_s).astype(int), n - 1)  # the interval each begins in
+    return states, us[:, held], t_s - elapsed_s
 
 
 def time_optimal_interception(p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
@@ -317,7 +372,11 @@ class RecedingParams:
     robot out of, with the walls (`InterceptionOCP`; those it leaves out are checked after),
     while it meets a slow ball from any side (a ball at rest beside an obstacle: the way
     round it is the problem's; a rolling ball's way to an obstacle is a bounce, mode
-    "planned"'s planner's, and held to its side the problem found no meeting)."""
+    "planned"'s planner's, and held to its side the problem found no meeting);
+    miss_budget_s, how much of its cost (s, `_MISS_COST_S`) a warm solve's meeting with a
+    rolling ball may miss by and still be followed (0.5: about one tolerance more on one of
+    them); beyond it the tick solves again, cold (a slow ball's meeting must be kept).
+    `for_interception` gives a robot with a ball handler HANDLER_SIDE_MAX_RAD."""
 
     ahead_m: float = 0.5
     closing_share: float = 0.5
@@ -330,10 +389,16 @@ class RecedingParams:
     side_max_rad: float = math.pi / 4
     side_speed_m_s: float = 0.15
     keep_out_discs: int = 3
+    miss_budget_s: float = 0.5
+
+    @classmethod
+    def for_interception(cls, params: InterceptionParams) -> RecedingParams:
+        """The defaults for the interception's robot: with a ball handler, the wider side."""
+        return cls(side_max_rad=HANDLER_SIDE_MAX_RAD) if params.ball_handler else cls()
 
     def __post_init__(self) -> None:
         for name in ("ahead_m", "position_tol_m", "velocity_tol_m_s", "yaw_rate_tol_rad_s",
-                     "side_speed_m_s"):
+                     "side_speed_m_s", "miss_budget_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.wheel_share <= 1.0:
@@ -364,13 +429,15 @@ class RecedingApproach:
     `InterceptionOCP` with a closing speed (`RecedingParams`), solved every tick from the robot's
     and the ball's estimates, warm from the last solution (cold, from three starts, after
     `reset` or once the last solution has run out); the first interval's accelerations are the
-    command. A tick whose solve fails goes on along the last solution (noise can make the
-    meeting briefly infeasible; a cold solve then may pick another side, and run through the
-    ball to it). The ball rolls freely in the problem: the caller checks the path against
-    bounces and the goals' nets."""
+    command. A warm solve's meeting with a rolling ball is soft; one that misses by more than
+    `RecedingParams.miss_budget_s` is done again at once, cold (hard), and the cheaper of the
+    two (time and miss) kept. A tick whose solves fail goes on along the last solution. The ball
+    rolls freely in the problem: the caller checks the path against bounces and the goals'
+    nets. `receding` defaults to `RecedingParams.for_interception(params)`."""
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
-                 receding: RecedingParams = RecedingParams()) -> None:
+                 receding: RecedingParams | None = None) -> None:
+        receding = receding or RecedingParams.for_interception(params)
         pl = params.planning
         v_u = float(closing_speed(receding.ahead_m, params.holding_distance_m,
                                   params.contact_speed_m_s, pl.closing_decel_m_s2,
@@ -400,18 +467,23 @@ class RecedingApproach:
              keep_out: KeepOut | None = None) -> ApproachStep | None:
         """Solve from this tick's state, T (s) after the last; a ball slower than
         `RecedingParams.side_speed_m_s` is met from any side, the robot kept out of `keep_out`
-        (walls and obstacles, grown); None if the solve fails and the last solution has run out
+        (walls and obstacles, grown); None if the solves fail and the last solution has run out
         (the next solve is then cold)."""
-        warm = self._last is not None
-        t_guess = 2.0
-        if not warm:
-            bound = min_intercept_time(robot, ball, self.limits, self._meeting)
-            t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
+        # A slow ball is met from any side, kept out of the obstacles: a meeting missed there
+        # is one on a blocked side (mode "planned"'s planner's), so its meeting is hard.
         slow = float(np.hypot(*ball.v)) < self.receding.side_speed_m_s
-        opt = self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
-                              warm=warm, omega=robot.omega, any_side=slow,
-                              keep_out=keep_out if slow else None)
-        if math.isfinite(opt.t_s):
+        keep_out = keep_out if slow else None
+        opt = None
+        if self._last is not None:
+            opt = self._solve(robot, ball, slow, keep_out, elapsed_s=self._age + T)
+        if opt is None or _miss_cost(opt) > self.receding.miss_budget_s:
+            warm_start = self._ocp.warm_start
+            cold = self._solve(robot, ball, slow, keep_out)
+            if opt is None or _cost(cold) < _cost(opt):
+                opt = cold
+            else:  # the next tick goes on from the warm solution
+                self._ocp.warm_start = warm_start
+        if opt is not None and math.isfinite(opt.t_s):
             self._last, self._age = opt, 0.0
         elif self._last is not None:
             self._age += T
@@ -424,3 +496,26 @@ class RecedingApproach:
         head = np.array([math.cos(last.headings[-1]), math.sin(last.headings[-1])])
         return ApproachStep(last.commands[k, :2].copy(), float(last.commands[k, 2]),
                             last.t_s - age, -head, last)
+
+    def _solve(self, robot: RobotState, ball: BallState, any_side: bool,
+               keep_out: KeepOut | None, elapsed_s: float | None = None) -> Optimum:
+        """One solve: warm from the last solution moved on by elapsed_s (s), its meeting soft
+        for a rolling ball, or cold (None), hard."""
+        t_guess = 2.0
+        if elapsed_s is None:
+            bound = min_intercept_time(robot, ball, self.limits, self._meeting)
+            t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
+        return self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
+                               warm=elapsed_s is not None, omega=robot.omega, any_side=any_side,
+                               keep_out=keep_out, elapsed_s=elapsed_s or 0.0,
+                               soft=elapsed_s is not None and not any_side)
+
+
+def _miss_cost(opt: Optimum) -> float:
+    """What a solution's missed meeting costs (s; inf if there is no solution)."""
+    return float(np.dot(_MISS_COST_S, opt.miss)) if math.isfinite(opt.t_s) else math.inf
+
+
+def _cost(opt: Optimum) -> float:
+    """A receding solution's cost: its time and its missed meeting's (s)."""
+    return opt.t_s + _miss_cost(opt)

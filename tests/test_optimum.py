@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -18,6 +19,7 @@ from primitives.intercept_optimal import (Chassis, InterceptionOCP, Optimum, Rec
 from mermaid_lite.scenario import load_scenario
 from primitives.interception import (BallState, InterceptionParams, RobotState, min_intercept_time,
                                      predict_ball)
+from primitives.kinematics import B
 from primitives.limits import WheelLimits
 
 ROBOT = RobotConfig()
@@ -201,10 +203,71 @@ def test_the_receding_approach_goes_round_an_obstacle_in_its_way_and_stays_in_th
     rolling = BallState(p=[0.0, 0.0], v=[0.6, 0.0])
     assert RecedingApproach(LIM, chassis, PARAMS).step(robot, at_rest, 0.04, blocked) is None
     assert RecedingApproach(LIM, chassis, PARAMS).step(robot, rolling, 0.04, blocked) is not None
+    # Warm, a slow ball's meeting must be kept too: blocked, the last plan goes on (stale),
+    # no fresh one that misses it.
+    approach = RecedingApproach(LIM, chassis, PARAMS)
+    first = approach.step(robot, at_rest, 0.04)
+    assert first is not None
+    then = approach.step(robot, at_rest, 0.04, blocked)
+    assert then is not None and then.path is first.path
+
+
+def test_a_receding_solve_keeps_the_hard_meeting_where_it_can(chassis) -> None:
+    """The receding problem's soft meeting is an exact penalty: from Table 4's start, where
+    the meeting can be kept, it finds the hard problem's time and misses nothing."""
+    params = dataclasses.replace(PARAMS, d_i_m=0.5)
+    kwargs = dict(intervals=12, closing_m_s=0.35, clearance_m=0.47, yaw_rate_tol_rad_s=0.3,
+                  side_max_rad=math.pi / 4)
+    start = (np.array([-2.0, -2.0]), 0.0, np.zeros(2), np.array([-1.2475, -3.2475]),
+             np.array([0.7, 0.7]))
+    hard = InterceptionOCP(LIM, chassis, params, **kwargs).solve(*start, t_guess=2.0)
+    soft = InterceptionOCP(LIM, chassis, params, receding=True, **kwargs).solve(
+        *start, t_guess=2.0, soft=True)
+    assert soft.t_s == pytest.approx(hard.t_s, abs=0.02)
+    assert float(np.max(soft.miss)) < 1e-3 and not np.any(hard.miss)
+
+
+def test_a_chassis_that_lags_its_commands_gets_a_fresh_plan_every_tick(chassis) -> None:
+    """Batch run 81: the robot faces away from a ball crossing at 2.9 m/s and must turn
+    round at 3 rad/s on the way. A chassis that follows the commands 50 ms late falls behind
+    the plan; with a hard meeting the warm solve then found the problem infeasible at 21 of the
+    ticks and the robot went on along a stale plan. Every tick now plans afresh from where the
+    robot is, and it reaches the meeting's distance (the closing law's start) in time."""
+    params = InterceptionParams.from_config(ROBOT, BallConfig(rolling_resistance=0.015))
+    approach = RecedingApproach(LIM, chassis, params)
+    theta, omega = -0.8127, 0.0
+    p, v = np.array([5.3345, -0.3014]), B(theta) @ np.array([-0.09, 0.0975])
+    p_b, v_b = np.array([1.098, 2.5711]), np.array([2.3418, -1.6722])
+    v_set, omega_set, h, tau = v.copy(), omega, 0.04, 0.05
+    first = None
+    for k in range(80):
+        if np.hypot(*(p - p_b)) <= approach.meeting_m:
+            break
+        step = approach.step(RobotState(p=p, theta=theta, v=v, omega=omega),
+                             BallState(p=p_b, v=v_b), h)
+        assert step is not None and step.t_meet == pytest.approx(step.path.t_s)  # fresh
+        first = first if first is not None else step.t_meet
+        a_world = B(theta) @ step.a_robot + omega * np.array([-v[1], v[0]])
+        for _ in range(4):  # 10 ms: the set-point takes the command, the chassis lags it
+            v_set, omega_set = v_set + 0.01 * a_world, omega_set + 0.01 * step.alpha
+            v, omega = v + 0.01 / tau * (v_set - v), omega + 0.01 / tau * (omega_set - omega)
+            p, theta = p + 0.01 * v, theta + 0.01 * omega
+        path, speed = predict_ball(p_b, v_b, np.array([h]), params.ball)
+        p_b, v_b = path[0], speed[0]
+    assert np.hypot(*(p - p_b)) <= approach.meeting_m
+    assert k * h <= first + 0.25
+
+
+def test_a_robot_with_a_ball_handler_meets_a_rolling_ball_from_farther_round() -> None:
+    handler = msgspec.structs.replace(ROBOT, ball_handler_speed_m_s=1.0)
+    with_handler = InterceptionParams.from_config(handler, BallConfig())
+    assert RecedingParams.for_interception(PARAMS) == RecedingParams()
+    assert RecedingParams.for_interception(with_handler).side_max_rad == pytest.approx(
+        math.pi / 2)
 
 
 @pytest.mark.parametrize("field, value", [("keep_out_discs", -1), ("side_speed_m_s", 0.0),
-                                          ("wheel_share", 1.5)])
+                                          ("wheel_share", 1.5), ("miss_budget_s", 0.0)])
 def test_receding_params_name_the_bad_field(field, value) -> None:
     with pytest.raises(ValueError, match=field):
         RecedingParams(**{field: value})
