@@ -51,10 +51,11 @@ _FAR_M = 1e3  # where an unused keep-out slot lies (m), and the walls when there
 # can be kept, the solution is the hard problem's.
 _MISS_COST_S = (20.0, 5.0, 1.0, 5.0, 20.0)
 _SOFT_MAX = 1e3  # how far a soft solve may miss (a bound for the solver: in effect none)
-# With a ball handler a rolling ball may be met from up to 90° off the side it rolls towards:
-# the rollers hold it on the face while the robot brakes across its roll (passive flippers
-# wedge it, and it rolls off). On every fifth case of the batch the plan's meeting then comes
-# at 1.06 times the bound at the median, against 1.27 within 45°.
+# With a ball handler a rolling ball may be met from up to 90° off the side it rolls towards,
+# the robot moving across its roll: the rollers pull it in against the flipper it presses on
+# (for the passive flippers that was tried and not kept, docs/experiments.md 7.4). On every
+# fifth case of the batch the plan's meeting then comes at 1.06 times the bound at the
+# median, against 1.27 within 45°.
 HANDLER_SIDE_MAX_RAD = math.pi / 2
 
 
@@ -170,8 +171,8 @@ class InterceptionOCP:
         opti.subject_to(opti.bounded(0.05, T, 60.0))
         decel = params.ball.deceleration_m_s2
         miss = opti.variable(len(_MISS_COST_S)) if receding else ca.DM.zeros(len(_MISS_COST_S))
-        miss_max = opti.parameter()  # 0: the hard problem
-        if receding:
+        miss_max = opti.parameter() if receding else None  # 0: the hard problem
+        if miss_max is not None:
             opti.subject_to(opti.bounded(0.0, miss, miss_max))
         for k in range(1, intervals + 1):  # the ball at the nodes: the funnel, the clearance
             if funnel_tol_m is None and clearance_m is None:
@@ -244,7 +245,8 @@ class InterceptionOCP:
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
         opti.set_value(self._side_on, 0.0 if any_side else 1.0)
-        opti.set_value(self._miss_max, _SOFT_MAX if soft else 0.0)
+        if self._miss_max is not None:
+            opti.set_value(self._miss_max, _SOFT_MAX if soft else 0.0)
         if self._walls is not None:
             self._set_keep_out(keep_out or KeepOut(), p_r, p_b)
         if warm and self._last is not None:
