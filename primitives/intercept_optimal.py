@@ -51,6 +51,7 @@ _FAR_M = 1e3  # where an unused keep-out slot lies (m), and the walls when there
 # can be kept, the solution is the hard problem's.
 _MISS_COST_S = (20.0, 5.0, 1.0, 5.0, 20.0)
 _SOFT_MAX = 1e3  # how far a soft solve may miss (a bound for the solver: in effect none)
+_KEPT_S = 1e-2  # a meeting missed by less (its cost, s) is kept: the solver's tolerance
 # With a ball handler a rolling ball may be met from up to 90° off the side it rolls towards,
 # the robot moving across its roll: the rollers pull it in against the flipper it presses on
 # (for the passive flippers that was tried and not kept, docs/experiments.md 7.4). On every
@@ -431,9 +432,10 @@ class RecedingApproach:
     `InterceptionOCP` with a closing speed (`RecedingParams`), solved every tick from the robot's
     and the ball's estimates, warm from the last solution (cold, from three starts, after
     `reset` or once the last solution has run out); the first interval's accelerations are the
-    command. A warm solve's meeting with a rolling ball is soft; one that misses by more than
+    command. A warm solve's meeting is soft; one that misses by more than
     `RecedingParams.miss_budget_s` is done again at once, cold (hard), and the cheaper of the
-    two (time and miss) kept. A tick whose solves fail goes on along the last solution. The ball
+    two (time and miss) kept; a slow ball's meeting must be kept, so there the cold solve's is
+    taken. A tick whose solves fail goes on along the last solution. The ball
     rolls freely in the problem: the caller checks the path against bounces and the goals'
     nets. `receding` defaults to `RecedingParams.for_interception(params)`."""
 
@@ -472,16 +474,17 @@ class RecedingApproach:
         (walls and obstacles, grown); None if the solves fail and the last solution has run out
         (the next solve is then cold)."""
         # A slow ball is met from any side, kept out of the obstacles: a meeting missed there
-        # is one on a blocked side (mode "planned"'s planner's), so its meeting is hard.
+        # is one on a blocked side (mode "planned"'s planner's), so it must be kept.
         slow = float(np.hypot(*ball.v)) < self.receding.side_speed_m_s
         keep_out = keep_out if slow else None
+        budget = _KEPT_S if slow else self.receding.miss_budget_s
         opt = None
         if self._last is not None:
             opt = self._solve(robot, ball, slow, keep_out, elapsed_s=self._age + T)
-        if opt is None or _miss_cost(opt) > self.receding.miss_budget_s:
+        if opt is None or _miss_cost(opt) > budget:
             warm_start = self._ocp.warm_start
             cold = self._solve(robot, ball, slow, keep_out)
-            if opt is None or _cost(cold) < _cost(opt):
+            if opt is None or slow or _cost(cold) < _cost(opt):
                 opt = cold
             else:  # the next tick goes on from the warm solution
                 self._ocp.warm_start = warm_start
@@ -501,8 +504,8 @@ class RecedingApproach:
 
     def _solve(self, robot: RobotState, ball: BallState, any_side: bool,
                keep_out: KeepOut | None, elapsed_s: float | None = None) -> Optimum:
-        """One solve: warm from the last solution moved on by elapsed_s (s), its meeting soft
-        for a rolling ball, or cold (None), hard."""
+        """One solve: warm from the last solution moved on by elapsed_s (s), its meeting
+        soft, or cold (None), hard."""
         t_guess = 2.0
         if elapsed_s is None:
             bound = min_intercept_time(robot, ball, self.limits, self._meeting)
@@ -510,7 +513,7 @@ class RecedingApproach:
         return self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
                                warm=elapsed_s is not None, omega=robot.omega, any_side=any_side,
                                keep_out=keep_out, elapsed_s=elapsed_s or 0.0,
-                               soft=elapsed_s is not None and not any_side)
+                               soft=elapsed_s is not None)
 
 
 def _miss_cost(opt: Optimum) -> float:
