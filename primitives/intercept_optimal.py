@@ -50,8 +50,7 @@ _FAR_M = 1e3  # where an unused keep-out slot lies (m), and the walls when there
 # tolerance saves (of the order of 1 s per unit), so the penalty is exact: where the meeting
 # can be kept, the solution is the hard problem's.
 _MISS_COST_S = (20.0, 5.0, 1.0, 5.0, 20.0)
-_SOFT_MAX = 1e3  # how far a soft solve may miss (a bound for the solver: in effect none)
-_KEPT_S = 1e-2  # a meeting missed by less (its cost, s) is kept: the solver's tolerance
+_EXACT_S = 1e-2  # a cold solve's meeting missed by less (in cost, s) is kept: it starts a plan
 # With a ball handler a rolling ball may be met from up to 90° off the side it rolls towards,
 # the robot moving across its roll: the rollers pull it in against the flipper it presses on
 # (for the passive flippers that was tried and not kept, docs/experiments.md 7.4). On every
@@ -120,10 +119,10 @@ class InterceptionOCP:
     within the walls and out of that many discs of the `KeepOut` given to `solve` (the ones
     nearest the robot's way to the ball; nets are not in it). `receding` tunes IPOPT for warm
     re-solves from a nearby solution (a small barrier parameter and bound push at the start, a
-    looser tolerance): 5-10 iterations each. Its `solve` may also make the meeting's
-    tolerances and the clearance soft, at the exact costs of _MISS_COST_S: a robot that has
-    fallen behind its last plan (the chassis lags a plan that rides the limits) then gets the
-    nearest meeting from where it is, not an infeasible problem.
+    looser tolerance): 5-10 iterations each. It also makes the meeting's tolerances and the
+    clearance soft, at the exact costs of _MISS_COST_S: a robot that has fallen behind its
+    last plan (the chassis lags a plan that rides the limits) gets the nearest meeting from
+    where it is, not an infeasible problem.
     """
 
     def __init__(self, limits: WheelLimits, chassis: Chassis, params: InterceptionParams,
@@ -172,9 +171,8 @@ class InterceptionOCP:
         opti.subject_to(opti.bounded(0.05, T, 60.0))
         decel = params.ball.deceleration_m_s2
         miss = opti.variable(len(_MISS_COST_S)) if receding else ca.DM.zeros(len(_MISS_COST_S))
-        miss_max = opti.parameter() if receding else None  # 0: the hard problem
-        if miss_max is not None:
-            opti.subject_to(opti.bounded(0.0, miss, miss_max))
+        if receding:
+            opti.subject_to(miss >= 0.0)
         for k in range(1, intervals + 1):  # the ball at the nodes: the funnel, the clearance
             if funnel_tol_m is None and clearance_m is None:
                 break
@@ -222,22 +220,20 @@ class InterceptionOCP:
         opti.solver("ipopt", {"print_time": False}, options)
         self._opti, self._X, self._U, self._T, self._miss = opti, X, U, T, miss
         self._x0, self._p_b, self._v_b, self._side_on = x0, p_b, v_b, side_on
-        self._miss_max = miss_max
         self._intervals, self._d_i = intervals, params.d_i_m
         self._last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
     def solve(self, p_r: np.ndarray, theta: float, v_r: np.ndarray, p_b: np.ndarray,
               v_b: np.ndarray, t_guess: float, warm: bool = False, omega: float = 0.0,
               any_side: bool = False, keep_out: KeepOut | None = None,
-              elapsed_s: float = 0.0, soft: bool = False) -> Optimum:
+              elapsed_s: float = 0.0) -> Optimum:
         """The least time (s) for the robot at p_r (m), θ (rad), moving at v_r (m/s, world) and
         turning at `omega` (rad/s) to meet the ball at p_b with v_b (m, m/s, world). Cold, from
         three starts (meeting the ball ahead, from behind, from the robot's side; `t_guess` (s)
         seeds them), the best kept; `warm`, from the last solution alone, moved on by
         `elapsed_s` (s, the time since it was found; a cold solve if there is none);
         `any_side` lifts the side limit for this solve; `keep_out` is where the robot must not
-        go (with `keep_out_discs`), never asked to be farther out than it is now; `soft` (with
-        `receding`) lets the meeting be missed at its cost."""
+        go (with `keep_out_discs`), never asked to be farther out than it is now."""
         opti, X, U, T, N = self._opti, self._X, self._U, self._T, self._intervals
         if warm and self._last is not None:  # θ unwrapped next to the last start's
             ref = float(self._last[0][2, 0])
@@ -246,8 +242,6 @@ class InterceptionOCP:
         opti.set_value(self._p_b, p_b)
         opti.set_value(self._v_b, v_b)
         opti.set_value(self._side_on, 0.0 if any_side else 1.0)
-        if self._miss_max is not None:
-            opti.set_value(self._miss_max, _SOFT_MAX if soft else 0.0)
         if self._walls is not None:
             self._set_keep_out(keep_out or KeepOut(), p_r, p_b)
         if warm and self._last is not None:
@@ -299,16 +293,6 @@ class InterceptionOCP:
             return Optimum(math.inf, none, none.reshape(0, 2), none, none.reshape(0, 2), none,
                            none.reshape(0, 3), iterations)
         return dataclasses.replace(best, iterations=iterations)
-
-    @property
-    def warm_start(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray] | None:
-        """What the next warm solve starts from: the last solution found (states, forces,
-        time, multipliers); set it back to follow an earlier one."""
-        return self._last
-
-    @warm_start.setter
-    def warm_start(self, last: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None) -> None:
-        self._last = last
 
     def _set_keep_out(self, keep_out: KeepOut, p_r: np.ndarray, p_b: np.ndarray) -> None:
         """The walls and the discs nearest the segment from the robot to the ball, each shrunk
@@ -432,10 +416,9 @@ class RecedingApproach:
     `InterceptionOCP` with a closing speed (`RecedingParams`), solved every tick from the robot's
     and the ball's estimates, warm from the last solution (cold, from three starts, after
     `reset` or once the last solution has run out); the first interval's accelerations are the
-    command. A warm solve's meeting is soft; one that misses by more than
-    `RecedingParams.miss_budget_s` is done again at once, cold (hard), and the cheaper of the
-    two (time and miss) kept; a slow ball's meeting must be kept, so there the cold solve's is
-    taken. A tick whose solves fail goes on along the last solution. The ball
+    command. A warm solve whose meeting misses by more than `RecedingParams.miss_budget_s` is
+    done again at once, cold, and the cheaper of the two (time and miss) kept; a cold solve
+    must keep the meeting. A tick whose solves fail goes on along the last solution. The ball
     rolls freely in the problem: the caller checks the path against bounces and the goals'
     nets. `receding` defaults to `RecedingParams.for_interception(params)`."""
 
@@ -474,20 +457,19 @@ class RecedingApproach:
         (walls and obstacles, grown); None if the solves fail and the last solution has run out
         (the next solve is then cold)."""
         # A slow ball is met from any side, kept out of the obstacles: a meeting missed there
-        # is one on a blocked side (mode "planned"'s planner's), so it must be kept.
+        # is one on a blocked side (mode "planned"'s planner's), and must be kept.
         slow = float(np.hypot(*ball.v)) < self.receding.side_speed_m_s
+        budget = _EXACT_S if slow else self.receding.miss_budget_s
         keep_out = keep_out if slow else None
-        budget = _KEPT_S if slow else self.receding.miss_budget_s
         opt = None
         if self._last is not None:
             opt = self._solve(robot, ball, slow, keep_out, elapsed_s=self._age + T)
         if opt is None or _miss_cost(opt) > budget:
-            warm_start = self._ocp.warm_start
             cold = self._solve(robot, ball, slow, keep_out)
-            if opt is None or slow or _cost(cold) < _cost(opt):
+            if _miss_cost(cold) <= _EXACT_S and (slow or opt is None or _cost(cold) < _cost(opt)):
                 opt = cold
-            else:  # the next tick goes on from the warm solution
-                self._ocp.warm_start = warm_start
+            elif slow:
+                opt = None
         if opt is not None and math.isfinite(opt.t_s):
             self._last, self._age = opt, 0.0
         elif self._last is not None:
@@ -504,16 +486,14 @@ class RecedingApproach:
 
     def _solve(self, robot: RobotState, ball: BallState, any_side: bool,
                keep_out: KeepOut | None, elapsed_s: float | None = None) -> Optimum:
-        """One solve: warm from the last solution moved on by elapsed_s (s), its meeting
-        soft, or cold (None), hard."""
+        """One solve: warm from the last solution moved on by elapsed_s (s), or cold (None)."""
         t_guess = 2.0
         if elapsed_s is None:
             bound = min_intercept_time(robot, ball, self.limits, self._meeting)
             t_guess = max(0.3, 1.2 * bound) if math.isfinite(bound) else 2.0
         return self._ocp.solve(robot.p, robot.theta, robot.v, ball.p, ball.v, t_guess,
                                warm=elapsed_s is not None, omega=robot.omega, any_side=any_side,
-                               keep_out=keep_out, elapsed_s=elapsed_s or 0.0,
-                               soft=elapsed_s is not None)
+                               keep_out=keep_out, elapsed_s=elapsed_s or 0.0)
 
 
 def _miss_cost(opt: Optimum) -> float:

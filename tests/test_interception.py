@@ -1536,8 +1536,8 @@ def test_optimal_mode_needs_its_approach_and_hands_a_bounce_to_the_planner(reced
 
 def test_optimal_mode_avoids_the_ball_only_where_the_planner_plans(receding) -> None:
     """The receding approach keeps its own clearance from the ball: the avoidance hook is not
-    asked while its step is the command, unless the robot is inside that clearance all the
-    same; it is once mode "planned"'s planner takes a tick."""
+    asked while its step is the command; it is inside that clearance, and once mode
+    "planned"'s planner takes a tick."""
     calls: list[str | None] = []
 
     def hold_still(robot: RobotState, ball: BallState, a: np.ndarray, T_: float,
@@ -1554,7 +1554,8 @@ def test_optimal_mode_avoids_the_ball_only_where_the_planner_plans(receding) -> 
     beside = RobotState(p=ball.p + [0.0, 0.45], theta=-0.75 * math.pi, v=ball.v, omega=0.0)
     cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(
         beside, ball, T)
-    assert cmd.diagnostics.target == "optimal" and calls  # 0.45 m off: inside the 0.47 m
+    assert calls  # 0.45 m off: inside the 0.47 m (a cold solve from there that cannot keep
+    # the meeting exactly hands the tick to the planner, which is avoided too)
     calls.clear()
     disc = (np.array([-1.25, -3.25]) + 0.8 * U45, 0.25)  # a bounce: the planner plans
     cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(

@@ -221,8 +221,8 @@ def test_a_receding_solve_keeps_the_hard_meeting_where_it_can(chassis) -> None:
     start = (np.array([-2.0, -2.0]), 0.0, np.zeros(2), np.array([-1.2475, -3.2475]),
              np.array([0.7, 0.7]))
     hard = InterceptionOCP(LIM, chassis, params, **kwargs).solve(*start, t_guess=2.0)
-    soft = InterceptionOCP(LIM, chassis, params, receding=True, **kwargs).solve(
-        *start, t_guess=2.0, soft=True)
+    soft = InterceptionOCP(LIM, chassis, params, receding=True, **kwargs).solve(*start,
+                                                                               t_guess=2.0)
     assert soft.t_s == pytest.approx(hard.t_s, abs=0.02)
     assert float(np.max(soft.miss)) < 1e-3 and not np.any(hard.miss)
 
