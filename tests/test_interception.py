@@ -1554,8 +1554,9 @@ def test_optimal_mode_avoids_the_ball_only_where_the_planner_plans(receding) -> 
     beside = RobotState(p=ball.p + [0.0, 0.45], theta=-0.75 * math.pi, v=ball.v, omega=0.0)
     cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(
         beside, ball, T)
-    assert calls  # 0.45 m off: inside the 0.47 m (a cold solve from there that cannot keep
-    # the meeting exactly hands the tick to the planner, which is avoided too)
+    # 0.45 m off, inside the 0.47 m: a cold solve from there that cannot keep the meeting
+    # exactly hands the tick to the planner, which is avoided
+    assert cmd.diagnostics.target != "optimal" and calls
     calls.clear()
     disc = (np.array([-1.25, -3.25]) + 0.8 * U45, 0.25)  # a bounce: the planner plans
     cmd = Interceptor(PARAMS, LIM, "optimal", avoid=hold_still, approach=receding).step(
